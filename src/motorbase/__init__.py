@@ -1,0 +1,13 @@
+"""motorbase: a working motor memory for robots.
+
+Learn movements from demonstrations as dynamic movement primitives, keep them in a
+searchable database, and adapt them online. See the README for the quick start.
+"""
+
+from . import errors
+from .core import Trajectory
+from .primitives import DMP, load_primitive
+
+__version__ = "0.1.0"
+
+__all__ = ["Trajectory", "DMP", "load_primitive", "errors", "__version__"]

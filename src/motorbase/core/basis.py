@@ -1,0 +1,110 @@
+"""Normalised radial basis functions over a scalar phase variable.
+
+``GaussianBasis``: ``psi_i(x) = exp(-h_i (x - c_i)^2)`` and the normalised form
+``phi_i(x) = psi_i(x) / sum_j psi_j(x)`` used by the forcing term of discrete DMPs
+(Ijspeert et al. 2013, eq. 2.3). Normalisation is done in log space (log-sum-exp), so it
+never divides by an underflowed zero.
+
+Width rules (``h_i`` from the spacing ``dc_i = |c_{i+1} - c_i|``, last width copied):
+
+* ``"reference"`` -- ``h_i = 0.5 / (0.55 dc_i)^2`` (Schaal's reference ``dcp.m``),
+* ``"jsi"`` -- ``h_i = 1 / dc_i^2`` (the Ude/Gams/Nemec convention),
+* ``"overlap"`` -- neighbours intersect at height 0.7: ``sigma = 0.59 dc``, ``h = 1/(2 sigma^2)``
+  (dmpbbo's default, used for the linear phase of the modified DMP).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import ParameterError
+
+__all__ = ["GaussianBasis", "WIDTH_RULES", "widths_from_centers"]
+
+WIDTH_RULES = ("reference", "jsi", "overlap")
+
+
+def widths_from_centers(centers: np.ndarray, rule: str = "reference") -> np.ndarray:
+    """Inverse squared widths ``h_i`` from centre spacing by a named rule (see module doc)."""
+    centers = np.asarray(centers, dtype=float)
+    if centers.ndim != 1 or centers.size < 2:
+        raise ParameterError(f"need at least 2 basis centres, got shape {centers.shape}")
+    spacing = np.abs(np.diff(centers))
+    if np.any(spacing <= 0):
+        raise ParameterError("basis centres must be distinct")
+    spacing = np.append(spacing, spacing[-1])
+    if rule == "reference":
+        return 0.5 / (0.55 * spacing) ** 2
+    if rule == "jsi":
+        return 1.0 / spacing**2
+    if rule == "overlap":
+        sigma = 0.5 * spacing / np.sqrt(-2.0 * np.log(0.7))
+        return 1.0 / (2.0 * sigma**2)
+    raise ParameterError(f"unknown width rule {rule!r}; choose one of {WIDTH_RULES}")
+
+
+@dataclass(frozen=True)
+class GaussianBasis:
+    """Gaussian kernels ``psi_i(x) = exp(-h_i (x - c_i)^2)`` over a scalar phase.
+
+    Parameters
+    ----------
+    centers : array-like, shape (N,)
+        Kernel centres ``c_i`` in phase units.
+    widths : array-like, shape (N,)
+        Inverse squared widths ``h_i`` (> 0).
+    """
+
+    centers: np.ndarray
+    widths: np.ndarray = field(repr=False)
+
+    def __post_init__(self) -> None:
+        c = np.asarray(self.centers, dtype=float)
+        h = np.asarray(self.widths, dtype=float)
+        if c.ndim != 1 or c.shape != h.shape or c.size == 0:
+            raise ParameterError(f"centers {c.shape} and widths {h.shape} must be equal 1-D shapes")
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(h)) and np.all(h > 0)):
+            raise ParameterError("basis centres must be finite and widths finite and positive")
+        c.setflags(write=False)
+        h.setflags(write=False)
+        object.__setattr__(self, "centers", c)
+        object.__setattr__(self, "widths", h)
+
+    @classmethod
+    def from_centers(cls, centers: ArrayLike, rule: str = "reference") -> "GaussianBasis":
+        """Basis with widths from the centre spacing by ``rule`` (``WIDTH_RULES``)."""
+        centers = np.asarray(centers, dtype=float)
+        return cls(centers, widths_from_centers(centers, rule))
+
+    @property
+    def n_basis(self) -> int:
+        """Number of kernels N."""
+        return int(self.centers.size)
+
+    def _log_activations(self, x: np.ndarray) -> np.ndarray:
+        return -self.widths * (x[..., None] - self.centers) ** 2
+
+    def activations(self, x: ArrayLike) -> np.ndarray:
+        """Unnormalised ``psi_i(x)``, shape ``x.shape + (N,)``."""
+        return np.exp(self._log_activations(np.asarray(x, dtype=float)))
+
+    def normalized(self, x: ArrayLike) -> np.ndarray:
+        """``phi_i(x) = psi_i(x) / sum_j psi_j(x)``, shape ``x.shape + (N,)``; rows sum to 1."""
+        log_a = self._log_activations(np.asarray(x, dtype=float))
+        log_a -= log_a.max(axis=-1, keepdims=True)
+        a = np.exp(log_a)
+        return a / a.sum(axis=-1, keepdims=True)
+
+    def normalized_with_slope(self, x: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """``phi(x)`` and ``d phi / dx``, each shape ``x.shape + (N,)``.
+
+        Uses ``d phi_i/dx = phi_i (g_i - sum_j phi_j g_j)`` with ``g_i = -2 h_i (x - c_i)``.
+        """
+        x = np.asarray(x, dtype=float)
+        phi = self.normalized(x)
+        g = -2.0 * self.widths * (x[..., None] - self.centers)
+        slope = phi * (g - np.sum(phi * g, axis=-1, keepdims=True))
+        return phi, slope

@@ -1,0 +1,198 @@
+"""Exact discretisation of the DMP transformation system and its fast rollout.
+
+The transformation system of every primitive in motorbase is the linear
+spring-damper (Ijspeert et al. 2013, eq. 2.1)::
+
+    tau * dz/dt = alpha * (beta * (g - y) - z) + f(t) + c_a(t)
+    tau * dy/dt = z + c_v(t)
+
+with state ``x = [y, z]`` (``z = tau * dy/dt`` when ``c_v = 0``) and, per degree of freedom,
+the known input ``u(t) = alpha * beta * g(t) + f(t)``. In matrix form
+``dx/dt = A x + b u + b_a c_a + b_v c_v`` with ``A = [[0, 1], [-alpha beta, -alpha]] / tau``,
+``b = b_a = [0, 1] / tau`` and ``b_v = [1, 0] / tau``.
+
+Over a step ``h`` the solution is ``x(t+h) = e^{Ah} x(t) + int_0^h e^{A(h-s)} b u(t+s) ds``.
+The input is represented over each step by its cubic Hermite interpolant through the
+values and time derivatives at both ends (``hold="cubic"``, local error O(h^5), global
+O(h^4)), or linearly (``hold="linear"``, first-order hold). The integrals are computed
+once, exactly, from the matrix exponential of an augmented (Van Loan) matrix, so::
+
+    x_{k+1} = Ad x_k + g0 u_k + g1 u_{k+1} + h0 u'_k + h1 u'_{k+1}
+
+Coupling inputs ``c_a``, ``c_v`` are held constant over a step (zero-order hold).
+If the input is itself a cubic polynomial over each step the update is exact.
+
+A whole rollout is then a linear recurrence with known input, which by the
+Cayley--Hamilton theorem (``Ad^2 = tr(Ad) Ad - det(Ad) I``) reduces to one second-order
+IIR filter per state component, run by ``scipy.signal.lfilter`` over all degrees of
+freedom (and batch members) at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.linalg import expm
+from scipy.signal import lfilter
+
+from ..errors import ParameterError
+
+__all__ = ["SpringDamperDiscretization", "HOLDS", "discretize"]
+
+HOLDS = ("cubic", "linear")
+
+
+def _check_positive(value: float, name: str) -> float:
+    value = float(value)
+    if not np.isfinite(value) or value <= 0.0:
+        raise ParameterError(f"{name} must be a positive finite number, got {value!r}")
+    return value
+
+
+def _van_loan_chain(a_h: np.ndarray, b_h: np.ndarray, order: int) -> list[np.ndarray]:
+    """Return ``[Ad, G_0 .. G_order]`` with ``G_j = int_0^1 e^{A h (1-s)} b h s^j / j! ds``.
+
+    Time is in units of the step (``s = t/h``), so every block is O(1) and the matrix
+    exponential is well conditioned even for small steps.
+    """
+    n = a_h.shape[0]
+    m = order + 1
+    big = np.zeros((n + m, n + m))
+    big[:n, :n] = a_h
+    big[:n, n] = b_h
+    for j in range(order):
+        big[n + j, n + j + 1] = 1.0
+    e = expm(big)
+    return [e[:n, :n]] + [e[:n, n + j].copy() for j in range(m)]
+
+
+@dataclass(frozen=True)
+class SpringDamperDiscretization:
+    """Discrete-time matrices of the spring-damper transformation system for one step.
+
+    Parameters
+    ----------
+    alpha, beta : float
+        Spring-damper gains (``alpha > 0``, ``beta > 0``; ``beta = alpha/4`` is critical damping).
+    tau : float
+        Temporal scaling constant (s).
+    dt : float
+        Step (s).
+    hold : {"cubic", "linear"}
+        How the known input is represented within a step (see module docstring).
+
+    Attributes
+    ----------
+    Ad : ndarray, shape (2, 2)
+        ``exp(A dt)``.
+    g0, g1, h0, h1 : ndarray, shape (2,)
+        Weights of ``u_k``, ``u_{k+1}``, ``u'_k``, ``u'_{k+1}`` (``u'`` in input units per second).
+    acc_zoh, vel_zoh : ndarray, shape (2,)
+        Zero-order-hold weights of acceleration- and velocity-level coupling inputs.
+    """
+
+    alpha: float
+    beta: float
+    tau: float
+    dt: float
+    hold: str = "cubic"
+
+    def __post_init__(self) -> None:
+        for name in ("alpha", "beta", "tau", "dt"):
+            _check_positive(getattr(self, name), name)
+        if self.hold not in HOLDS:
+            raise ParameterError(f"hold must be one of {HOLDS}, got {self.hold!r}")
+        h = self.dt
+        a_h = np.array([[0.0, 1.0], [-self.alpha * self.beta, -self.alpha]]) * (h / self.tau)
+        b_acc = np.array([0.0, 1.0]) * (h / self.tau)
+        b_vel = np.array([1.0, 0.0]) * (h / self.tau)
+        ad, c0, c1, c2, c3 = _van_loan_chain(a_h, b_acc, 3)
+        if self.hold == "cubic":
+            g0 = c0 - 6.0 * c2 + 12.0 * c3
+            g1 = 6.0 * c2 - 12.0 * c3
+            h0 = h * (c1 - 4.0 * c2 + 6.0 * c3)
+            h1 = h * (-2.0 * c2 + 6.0 * c3)
+        else:
+            g0, g1 = c0 - c1, c1
+            h0 = h1 = np.zeros(2)
+        vel = _van_loan_chain(a_h, b_vel, 0)[1]
+        for name, value in (("Ad", ad), ("g0", g0), ("g1", g1), ("h0", h0), ("h1", h1),
+                            ("acc_zoh", c0), ("vel_zoh", vel)):
+            value = np.array(value)
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+    # ------------------------------------------------------------------ inputs
+    def input_terms(self, u: np.ndarray, du: np.ndarray) -> np.ndarray:
+        """Per-step input increments ``v_k``, shape ``(T-1, 2) + u.shape[1:]``.
+
+        Parameters
+        ----------
+        u : ndarray, shape (T, ...)
+            Input samples (units of ``tau * dz/dt``).
+        du : ndarray, shape (T, ...)
+            Their time derivatives (input units per second); ignored for ``hold="linear"``.
+        """
+        u = np.asarray(u, dtype=float)
+        extra = (slice(None), slice(None)) + (None,) * (u.ndim - 1)
+        v = self.g0[None, :][extra] * u[:-1, None] + self.g1[None, :][extra] * u[1:, None]
+        if self.hold == "cubic":
+            du = np.asarray(du, dtype=float)
+            v = v + self.h0[None, :][extra] * du[:-1, None] + self.h1[None, :][extra] * du[1:, None]
+        return v
+
+    # -------------------------------------------------------------- simulation
+    def simulate(self, x0: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Run ``x_{k+1} = Ad x_k + v_k`` for all k at once.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (2, ...)
+            Initial state ``[y, z]``.
+        v : ndarray, shape (T-1, 2, ...)
+            Input increments from :meth:`input_terms` (plus any held coupling).
+
+        Returns
+        -------
+        x : ndarray, shape (T, 2, ...)
+            States at every step, ``x[0] = x0``.
+
+        Notes
+        -----
+        Each component obeys ``x_{k+2} = tr x_{k+1} - det x_k + v_{k+1} + (Ad - tr I) v_k``
+        (Cayley--Hamilton), filtered with ``scipy.signal.lfilter`` along the time axis.
+        """
+        x0 = np.asarray(x0, dtype=float)
+        v = np.asarray(v, dtype=float)
+        n = v.shape[0] + 1
+        out = np.empty((n,) + x0.shape)
+        out[0] = x0
+        if n == 1:
+            return out
+        ad = self.Ad
+        out[1] = np.tensordot(ad, x0, axes=(1, 0)) + v[0]
+        if n == 2:
+            return out
+        tr = ad[0, 0] + ad[1, 1]
+        det = ad[0, 0] * ad[1, 1] - ad[0, 1] * ad[1, 0]
+        m = ad - tr * np.eye(2)
+        e = v[1:] + np.moveaxis(np.tensordot(m, v[:-1], axes=(1, 1)), 0, 1)
+        a = np.array([1.0, -tr, det])
+        zi = np.stack([tr * out[1] - det * out[0], -det * out[1]])
+        filtered, _ = lfilter([1.0], a, e, axis=0, zi=zi)
+        out[2:] = filtered
+        return out
+
+    def state_transition_powers(self, n: int) -> np.ndarray:
+        """``Ad^k`` for ``k = 0 .. n-1``, shape (n, 2, 2) (free response to unit initial states)."""
+        v = np.zeros((n - 1, 2, 2))
+        return self.simulate(np.eye(2), v)
+
+
+@lru_cache(maxsize=256)
+def discretize(alpha: float, beta: float, tau: float, dt: float,
+               hold: str = "cubic") -> SpringDamperDiscretization:
+    """Memoised :class:`SpringDamperDiscretization` (instances are immutable)."""
+    return SpringDamperDiscretization(float(alpha), float(beta), float(tau), float(dt), hold)

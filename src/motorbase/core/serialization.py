@@ -1,0 +1,85 @@
+"""Versioned JSON files for primitives and other models (never pickle).
+
+Every file is an object ``{"format": ..., "version": int, ...}``. Writing is atomic: the
+text goes to a temporary file in the same folder, is flushed to disk, then renamed over
+the target, so an interrupted write never leaves a half-written file behind.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import SerializationError
+
+__all__ = ["write_json_atomic", "read_json", "check_header", "array_from_json"]
+
+
+def write_json_atomic(path: str | Path, data: dict[str, Any]) -> Path:
+    """Write ``data`` as JSON to ``path`` atomically; return the path."""
+    path = Path(path)
+    text = json.dumps(data, indent=1, allow_nan=False)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def read_json(path: str | Path) -> dict[str, Any]:
+    """Read a JSON object from ``path`` with clear errors for missing or corrupt files."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise SerializationError(f"{path}: cannot read file: {exc}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise SerializationError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise SerializationError(f"{path}: expected a JSON object, got {type(data).__name__}")
+    return data
+
+
+def check_header(data: dict[str, Any], fmt: str, supported: int, where: str = "input") -> int:
+    """Check ``data["format"] == fmt`` and ``data["version"] <= supported``; return the version."""
+    if data.get("format") != fmt:
+        raise SerializationError(
+            f"{where}: expected format {fmt!r}, got {data.get('format')!r}"
+        )
+    version = data.get("version")
+    if not isinstance(version, int) or version < 1:
+        raise SerializationError(f"{where}: missing or invalid version {version!r}")
+    if version > supported:
+        raise SerializationError(
+            f"{where}: file version {version} is newer than this motorbase supports "
+            f"(version {supported}); upgrade motorbase to read it"
+        )
+    return version
+
+
+def array_from_json(value: Any, name: str, shape: tuple[int | None, ...] | None = None) -> np.ndarray:
+    """Float array from a JSON list, checking finiteness and (optionally) shape."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise SerializationError(f"field {name!r} is not a numeric array") from None
+    if not np.all(np.isfinite(arr)):
+        raise SerializationError(f"field {name!r} contains non-finite values")
+    if shape is not None:
+        if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
+            raise SerializationError(f"field {name!r} has shape {arr.shape}, expected {shape}")
+    return arr

@@ -1,0 +1,342 @@
+"""``Trajectory``: an immutable, validated, time-stamped sequence of states.
+
+A trajectory holds sample times ``t`` (shape ``(T,)``, seconds, strictly increasing),
+positions ``y`` (shape ``(T, D)``) and their first and second time derivatives
+``yd`` and ``ydd`` (same shape). When derivatives are not given they are computed
+by second-order finite differences (``numpy.gradient`` with ``edge_order=2``, which
+handles non-uniform spacing and is exact for quadratic signals).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import SerializationError, TrajectoryError
+
+__all__ = ["Trajectory", "as_finite_array", "TRAJECTORY_FORMAT_VERSION"]
+
+TRAJECTORY_FORMAT_VERSION = 1
+_UNIFORM_RTOL = 1e-6
+
+
+def as_finite_array(value: ArrayLike, name: str, ndim: int | None = None) -> np.ndarray:
+    """Convert ``value`` to a float64 array, raising ``TrajectoryError`` on NaN/inf.
+
+    Parameters
+    ----------
+    value : array-like
+        The values to check.
+    name : str
+        Name used in the error message.
+    ndim : int, optional
+        Required number of dimensions.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TrajectoryError(f"{name} must be numeric, got {type(value).__name__}: {exc}") from None
+    if ndim is not None and arr.ndim != ndim:
+        raise TrajectoryError(f"{name} must have {ndim} dimension(s), got shape {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise TrajectoryError(
+            f"{name} contains a non-finite value ({arr[idx]!r}) at index {idx}; "
+            "all samples must be finite"
+        )
+    return arr
+
+
+def _frozen(arr: np.ndarray) -> np.ndarray:
+    arr = np.array(arr, dtype=float, copy=True)
+    arr.setflags(write=False)
+    return arr
+
+
+def _as_2d(y: np.ndarray, name: str, n_steps: int) -> np.ndarray:
+    if y.ndim == 1:
+        y = y[:, None]
+    if y.ndim != 2:
+        raise TrajectoryError(f"{name} must have shape (T, D) or (T,), got {y.shape}")
+    if y.shape[0] != n_steps:
+        raise TrajectoryError(f"{name} has {y.shape[0]} samples but t has {n_steps}")
+    if y.shape[1] == 0:
+        raise TrajectoryError(f"{name} has no dimensions (shape {y.shape})")
+    return y
+
+
+class Trajectory:
+    """Immutable sampled trajectory ``y(t)`` with derivatives.
+
+    Parameters
+    ----------
+    t : array-like, shape (T,)
+        Sample times in seconds, strictly increasing, at least 2 samples.
+    y : array-like, shape (T, D) or (T,)
+        Positions (any unit; say which in ``meta["units"]``). A 1-D array is one dimension.
+    yd, ydd : array-like, shape (T, D), optional
+        Velocities and accelerations. Computed by second-order finite differences
+        (``numpy.gradient``, ``edge_order=2``; first-order with only 2 samples) when absent.
+    meta : mapping, optional
+        JSON-serialisable metadata (name, units, labels ...).
+
+    Raises
+    ------
+    TrajectoryError
+        On non-finite values (with the offending index), wrong shapes, fewer than 2
+        samples, or time that does not strictly increase (with the offending index).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 1.0, 101)
+    >>> traj = Trajectory(t, np.c_[t, t**2])
+    >>> traj.n_dims, traj.duration
+    (2, 1.0)
+    """
+
+    __slots__ = ("_t", "_y", "_yd", "_ydd", "_meta")
+
+    def __init__(
+        self,
+        t: ArrayLike,
+        y: ArrayLike,
+        yd: ArrayLike | None = None,
+        ydd: ArrayLike | None = None,
+        meta: Mapping[str, Any] | None = None,
+    ) -> None:
+        t_arr = as_finite_array(t, "t", ndim=1)
+        n = t_arr.shape[0]
+        if n < 2:
+            raise TrajectoryError(f"a trajectory needs at least 2 samples, got {n}")
+        steps = np.diff(t_arr)
+        if np.any(steps <= 0.0):
+            i = int(np.argmax(steps <= 0.0))
+            raise TrajectoryError(
+                f"t must be strictly increasing; t[{i + 1}] = {t_arr[i + 1]!r} "
+                f"is not after t[{i}] = {t_arr[i]!r}"
+            )
+        y_arr = _as_2d(as_finite_array(y, "y"), "y", n)
+        order = 2 if n >= 3 else 1
+        if yd is None:
+            yd_arr = np.gradient(y_arr, t_arr, axis=0, edge_order=order)
+        else:
+            yd_arr = _as_2d(as_finite_array(yd, "yd"), "yd", n)
+        if ydd is None:
+            ydd_arr = np.gradient(yd_arr, t_arr, axis=0, edge_order=order)
+        else:
+            ydd_arr = _as_2d(as_finite_array(ydd, "ydd"), "ydd", n)
+        for name, arr in (("yd", yd_arr), ("ydd", ydd_arr)):
+            if arr.shape != y_arr.shape:
+                raise TrajectoryError(f"{name} has shape {arr.shape}, y has {y_arr.shape}")
+        meta_dict = dict(meta or {})
+        object.__setattr__(self, "_t", _frozen(t_arr))
+        object.__setattr__(self, "_y", _frozen(y_arr))
+        object.__setattr__(self, "_yd", _frozen(yd_arr))
+        object.__setattr__(self, "_ydd", _frozen(ydd_arr))
+        object.__setattr__(self, "_meta", meta_dict)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("Trajectory is immutable; build a new one instead")
+
+    # ------------------------------------------------------------------ views
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times, shape (T,), seconds (read-only)."""
+        return self._t
+
+    @property
+    def y(self) -> np.ndarray:
+        """Positions, shape (T, D) (read-only)."""
+        return self._y
+
+    @property
+    def yd(self) -> np.ndarray:
+        """Velocities, shape (T, D), units of y per second (read-only)."""
+        return self._yd
+
+    @property
+    def ydd(self) -> np.ndarray:
+        """Accelerations, shape (T, D), units of y per second squared (read-only)."""
+        return self._ydd
+
+    @property
+    def meta(self) -> dict[str, Any]:
+        """A copy of the metadata."""
+        return dict(self._meta)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of samples T."""
+        return int(self._t.shape[0])
+
+    @property
+    def n_dims(self) -> int:
+        """Number of dimensions D."""
+        return int(self._y.shape[1])
+
+    @property
+    def duration(self) -> float:
+        """``t[-1] - t[0]`` in seconds."""
+        return float(self._t[-1] - self._t[0])
+
+    @property
+    def dt(self) -> float | None:
+        """The sampling step if uniform (relative tolerance 1e-6), else ``None``."""
+        steps = np.diff(self._t)
+        mean = float(steps.mean())
+        if np.all(np.abs(steps - mean) <= _UNIFORM_RTOL * mean):
+            return mean
+        return None
+
+    def __len__(self) -> int:
+        return self.n_steps
+
+    def __repr__(self) -> str:
+        name = self._meta.get("name")
+        label = f" {name!r}" if name else ""
+        return (
+            f"Trajectory{label}(T={self.n_steps}, D={self.n_dims}, "
+            f"t=[{self._t[0]:.6g}, {self._t[-1]:.6g}] s)"
+        )
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Trajectory):
+            return NotImplemented
+        return (
+            np.array_equal(self._t, other._t)
+            and np.array_equal(self._y, other._y)
+            and np.array_equal(self._yd, other._yd)
+            and np.array_equal(self._ydd, other._ydd)
+            and self._meta == other._meta
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    # -------------------------------------------------------------- transforms
+    def with_meta(self, **meta: Any) -> "Trajectory":
+        """Return a copy with ``meta`` updated by the keyword arguments."""
+        merged = {**self._meta, **meta}
+        return Trajectory(self._t, self._y, self._yd, self._ydd, merged)
+
+    def resample(self, dt: float) -> "Trajectory":
+        """Resample on a uniform grid of step ``dt`` from ``t[0]`` to at most ``t[-1]``.
+
+        Positions and velocities are interpolated by a piecewise cubic Hermite spline
+        through ``(t, y, yd)`` (``scipy.interpolate.CubicHermiteSpline``); velocities and
+        accelerations are the spline's first and second derivatives.
+        """
+        from scipy.interpolate import CubicHermiteSpline
+
+        if not np.isfinite(dt) or dt <= 0.0:
+            raise TrajectoryError(f"dt must be a positive finite number of seconds, got {dt!r}")
+        n = int(np.floor(self.duration / dt + 1e-9)) + 1
+        if n < 2:
+            raise TrajectoryError(f"dt = {dt} s is longer than the duration {self.duration} s")
+        t_new = self._t[0] + dt * np.arange(n)
+        spline = CubicHermiteSpline(self._t, self._y, self._yd, axis=0)
+        return Trajectory(t_new, spline(t_new), spline(t_new, 1), spline(t_new, 2), self._meta)
+
+    def slice(self, t0: float, t1: float) -> "Trajectory":
+        """The samples with ``t0 <= t <= t1`` (at least 2), derivatives kept."""
+        mask = (self._t >= t0) & (self._t <= t1)
+        if mask.sum() < 2:
+            raise TrajectoryError(
+                f"slice [{t0}, {t1}] s holds {int(mask.sum())} samples; at least 2 are needed "
+                f"(trajectory spans [{self._t[0]}, {self._t[-1]}] s)"
+            )
+        return Trajectory(self._t[mask], self._y[mask], self._yd[mask], self._ydd[mask], self._meta)
+
+    # --------------------------------------------------------------------- I/O
+    def to_npz(self, path: str | Path) -> None:
+        """Write ``t, y, yd, ydd`` and JSON metadata to an ``.npz`` file (no pickle)."""
+        header = json.dumps({"format": "motorbase.trajectory", "version": TRAJECTORY_FORMAT_VERSION,
+                             "meta": self._meta})
+        np.savez(Path(path), t=self._t, y=self._y, yd=self._yd, ydd=self._ydd,
+                 header=np.array(header))
+
+    @classmethod
+    def from_npz(cls, path: str | Path) -> "Trajectory":
+        """Read a trajectory from ``.npz``.
+
+        Files written by :meth:`to_npz` are read with derivatives and metadata; any other
+        NPZ with arrays ``t`` and ``y`` is accepted too (derivatives then computed).
+        """
+        try:
+            with np.load(Path(path), allow_pickle=False) as data:
+                keys = set(data.files)
+                if not {"t", "y"} <= keys:
+                    raise SerializationError(
+                        f"{path}: an NPZ trajectory needs arrays 't' and 'y', found {sorted(keys)}"
+                    )
+                meta: dict[str, Any] = {}
+                if "header" in keys:
+                    header = json.loads(str(data["header"]))
+                    version = header.get("version")
+                    if header.get("format") != "motorbase.trajectory":
+                        raise SerializationError(f"{path}: unknown NPZ format {header.get('format')!r}")
+                    if version != TRAJECTORY_FORMAT_VERSION:
+                        raise SerializationError(
+                            f"{path}: trajectory file version {version!r} is not supported "
+                            f"(this motorbase reads version {TRAJECTORY_FORMAT_VERSION})"
+                        )
+                    meta = header.get("meta", {})
+                yd = data["yd"] if "yd" in keys else None
+                ydd = data["ydd"] if "ydd" in keys else None
+                return cls(data["t"], data["y"], yd, ydd, meta)
+        except (OSError, ValueError, json.JSONDecodeError) as exc:
+            if isinstance(exc, (SerializationError, TrajectoryError)):
+                raise
+            raise SerializationError(f"{path}: cannot read NPZ trajectory: {exc}") from None
+
+    def to_csv(self, path: str | Path | None = None) -> str:
+        """Write ``t, y_0 .. y_{D-1}`` as CSV with a header row; return the text.
+
+        Only positions are written; derivatives are recomputed on reading.
+        """
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(["t"] + [f"y{i}" for i in range(self.n_dims)])
+        for ti, yi in zip(self._t, self._y):
+            writer.writerow([repr(float(ti))] + [repr(float(v)) for v in yi])
+        text = buf.getvalue()
+        if path is not None:
+            Path(path).write_text(text)
+        return text
+
+    @classmethod
+    def from_csv(cls, path: str | Path, meta: Mapping[str, Any] | None = None) -> "Trajectory":
+        """Read a CSV whose first column is time (s) and the others positions.
+
+        A header row is detected (first row not numeric) and skipped.
+        """
+        try:
+            rows = list(csv.reader(Path(path).read_text().splitlines()))
+        except OSError as exc:
+            raise SerializationError(f"{path}: cannot read CSV: {exc}") from None
+        rows = [r for r in rows if r and any(c.strip() for c in r)]
+        if rows:
+            try:
+                [float(c) for c in rows[0]]
+            except ValueError:
+                rows = rows[1:]
+        if not rows:
+            raise TrajectoryError(f"{path}: the CSV holds no data rows")
+        width = len(rows[0])
+        for i, r in enumerate(rows):
+            if len(r) != width:
+                raise TrajectoryError(f"{path}: row {i} has {len(r)} columns, expected {width}")
+        if width < 2:
+            raise TrajectoryError(f"{path}: need a time column and at least one value column")
+        try:
+            data = np.array([[float(c) for c in r] for r in rows])
+        except ValueError as exc:
+            raise TrajectoryError(f"{path}: non-numeric CSV value: {exc}") from None
+        return cls(data[:, 0], data[:, 1:], meta=meta or {"source": str(path)})

@@ -1,0 +1,153 @@
+"""Shared machinery of all primitives: parameters, fitted-state checks, versioned JSON."""
+
+from __future__ import annotations
+
+import inspect
+from pathlib import Path
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..core.serialization import check_header, read_json, write_json_atomic
+from ..errors import NotFittedError, ParameterError, SerializationError
+
+__all__ = ["Primitive", "as_vector", "as_positive", "load_primitive", "PRIMITIVE_FORMAT"]
+
+PRIMITIVE_FORMAT = "motorbase.primitive"
+P = TypeVar("P", bound="Primitive")
+
+
+def as_vector(value: ArrayLike, n_dims: int, name: str) -> np.ndarray:
+    """A finite float vector of shape ``(n_dims,)`` (a scalar is broadcast)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be numeric, got {value!r}") from None
+    if arr.ndim == 0:
+        arr = np.full(n_dims, float(arr))
+    if arr.shape != (n_dims,):
+        raise ParameterError(f"{name} must have shape ({n_dims},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} contains non-finite values: {arr}")
+    return arr.copy()
+
+
+def as_positive(value: Any, name: str) -> float:
+    """A positive finite float, else ``ParameterError`` naming ``name``."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(value) or value <= 0.0:
+        raise ParameterError(f"{name} must be positive and finite, got {value!r}")
+    return value
+
+
+class Primitive:
+    """Base class: the constructor holds hyper-parameters only, ``fit`` learns (``*_`` attributes).
+
+    Subclasses implement ``_learned_to_dict`` / ``_learned_from_dict`` for their fitted state
+    and list the learned attribute that marks a fitted instance in ``_fitted_attr``.
+    """
+
+    _version: ClassVar[int] = 1
+    _fitted_attr: ClassVar[str] = "weights_"
+    _registry: ClassVar[dict[str, type["Primitive"]]] = {}
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        Primitive._registry[cls.__name__] = cls
+
+    # ------------------------------------------------------------ parameters
+    @classmethod
+    def _param_names(cls) -> list[str]:
+        sig = inspect.signature(cls.__init__)
+        return [p for p in sig.parameters if p != "self"]
+
+    def get_params(self) -> dict[str, Any]:
+        """The constructor's hyper-parameters (scikit-learn convention)."""
+        return {name: getattr(self, name) for name in self._param_names()}
+
+    def __repr__(self) -> str:
+        params = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        return f"{type(self).__name__}({params})"
+
+    @property
+    def is_fitted(self) -> bool:
+        """Whether learned parameters are present."""
+        return hasattr(self, self._fitted_attr)
+
+    def _check_fitted(self) -> None:
+        if not self.is_fitted:
+            raise NotFittedError(
+                f"this {type(self).__name__} is not fitted yet; call fit(trajectory) "
+                "or load a saved primitive first"
+            )
+
+    # --------------------------------------------------------- serialisation
+    def _learned_to_dict(self) -> dict[str, Any]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _learned_from_dict(self, learned: dict[str, Any]) -> None:  # pragma: no cover
+        raise NotImplementedError
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-serialisable dict: format, version, class, hyper-parameters, learned state."""
+        self._check_fitted()
+        return {
+            "format": PRIMITIVE_FORMAT,
+            "version": self._version,
+            "class": type(self).__name__,
+            "params": self.get_params(),
+            "learned": self._learned_to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls: type[P], data: dict[str, Any]) -> P:
+        """Rebuild a fitted primitive from :meth:`to_dict` output (exact round trip)."""
+        if not isinstance(data, dict):
+            raise SerializationError(f"expected a dict, got {type(data).__name__}")
+        check_header(data, PRIMITIVE_FORMAT, cls._version, where=f"{cls.__name__} data")
+        name = data.get("class")
+        target = Primitive._registry.get(name) if isinstance(name, str) else None
+        if target is None:
+            raise SerializationError(f"unknown primitive class {name!r}")
+        if not issubclass(target, cls):
+            raise SerializationError(f"the data holds a {name}, not a {cls.__name__}")
+        params = data.get("params")
+        learned = data.get("learned")
+        if not isinstance(params, dict) or not isinstance(learned, dict):
+            raise SerializationError("primitive data needs 'params' and 'learned' objects")
+        unknown = set(params) - set(target._param_names())
+        if unknown:
+            raise SerializationError(f"unknown {name} parameters in file: {sorted(unknown)}")
+        try:
+            obj = target(**params)
+        except ParameterError as exc:
+            raise SerializationError(f"invalid {name} parameters in file: {exc}") from None
+        try:
+            obj._learned_from_dict(learned)
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, SerializationError):
+                raise
+            raise SerializationError(f"invalid learned state for {name}: {exc!r}") from None
+        return obj
+
+    def save(self, path: str | Path) -> Path:
+        """Write the primitive as versioned JSON (atomic write); return the path."""
+        return write_json_atomic(path, self.to_dict())
+
+    @classmethod
+    def load(cls: type[P], path: str | Path) -> P:
+        """Read a primitive written by :meth:`save`."""
+        data = read_json(path)
+        try:
+            return cls.from_dict(data)
+        except SerializationError as exc:
+            raise SerializationError(f"{path}: {exc}") from None
+
+
+def load_primitive(path: str | Path) -> Primitive:
+    """Load any saved primitive, whatever its class."""
+    return Primitive.load(path)

@@ -1,0 +1,532 @@
+"""Discrete dynamic movement primitive (Ijspeert, Nakanishi, Hoffmann, Pastor, Schaal 2013).
+
+Per degree of freedom, with position ``y``, scaled velocity ``z = tau dy/dt`` and phase ``x``
+(Ijspeert et al. 2013, Neural Computation 25(2):328-373, eqs. 2.1-2.3)::
+
+    tau dz/dt = alpha_z (beta_z (g - y) - z) + f(x) + c_a
+    tau dy/dt = z + c_v
+    tau dx/dt = -alpha_x x,                     x(0) = 1
+    f(x)      = s * x * sum_i phi_i(x) w_i,     phi_i = psi_i / sum_j psi_j
+
+The scale ``s`` is chosen by ``scaling``:
+
+``"goal-start"``  ``s = g - y0`` (Ijspeert et al. 2013, eq. 2.3): spatial scaling with the goal.
+``"amplitude"``   ``s = A``, the demonstration's range ``max(y) - min(y)`` (Schaal's ``dcp.m``):
+                  well defined when ``g = y0``; a new goal shifts, but does not stretch, the shape.
+``"none"``        ``s = 1`` (the JSI convention, e.g. Ude et al. 2010).
+``"pastor"``      Pastor et al. 2009 / Hoffmann et al. 2009 (ICRA), with ``K = alpha_z beta_z``,
+                  ``D = alpha_z``: ``tau dz/dt = K (g - y) - D z - K (g - y0) x + K x sum phi_i w_i``.
+                  The ``(g - y0)`` factor moves out of the forcing term, so the system stays
+                  well behaved when the goal moves or equals the start.
+
+Because the transformation system is linear in ``(y, z)`` and the phase has a closed form,
+the input is known in advance and the rollout is computed by the exact discretisation of
+:mod:`motorbase.core.lti` (no Euler, no RK4).
+
+Fitting
+-------
+``fit_method="positions"`` (default) -- the discrete rollout is linear in the weights,
+``y = y_free + R (s w)``, so ridge least squares on the demonstrated positions minimises the
+reproduction error of *this* integrator exactly, and needs no second derivative of the
+(noisy) demonstration. ``"forcing-ls"`` -- global ridge regression on the classic forcing
+target ``f_target = tau^2 ydd - alpha_z (beta_z (g - y) - tau yd)`` (Ijspeert et al. 2013,
+eq. 2.9). ``"forcing-lwr"`` -- the historical locally weighted regression per kernel.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..core.basis import WIDTH_RULES, GaussianBasis
+from ..core.lti import HOLDS, SpringDamperDiscretization, discretize
+from ..core.phase import ExponentialPhase
+from ..core.serialization import array_from_json
+from ..core.trajectory import Trajectory
+from ..errors import ParameterError, TrajectoryError
+from ._base import Primitive, as_positive, as_vector
+from ._runner import Runner
+
+__all__ = ["DMP", "SCALINGS", "FIT_METHODS", "PRESETS"]
+
+SCALINGS = ("goal-start", "amplitude", "none", "pastor")
+FIT_METHODS = ("positions", "forcing-ls", "forcing-lwr")
+PRESETS: dict[str, dict[str, Any]] = {
+    # Schaal's reference constants (Ijspeert et al. 2013, Table 1 note); x(T) = 0.01
+    "ijspeert": {"alpha_z": 25.0, "beta_z": 6.25, "x_end": 0.01, "scaling": "goal-start"},
+    # Ude / Gams / Nemec (JSI) constants, forcing without the (g - y0) factor
+    "jsi": {"alpha_z": 48.0, "beta_z": 12.0, "x_end": float(np.exp(-2.0)), "scaling": "none",
+            "width_rule": "jsi"},
+}
+_TINY_SCALE = 1e-10
+
+
+class DMP(Primitive):
+    """Discrete DMP with exact integration (see module docstring for the equations).
+
+    Parameters
+    ----------
+    n_basis : int, default 30
+        Number of Gaussian kernels N, centres equally spaced in time:
+        ``c_i = exp(-alpha_x (i-1)/(N-1))``.
+    alpha_z : float, default 25
+        Spring-damper gain.
+    beta_z : float, optional
+        Defaults to ``alpha_z / 4`` (critical damping: double pole at ``-alpha_z/(2 tau)``).
+    x_end : float, default 0.01
+        Phase value at ``t = tau``; sets ``alpha_x = -ln(x_end)`` (tau is the duration).
+    width_rule : {"reference", "jsi", "overlap"}
+        Kernel width rule (:mod:`motorbase.core.basis`).
+    scaling : {"goal-start", "amplitude", "none", "pastor"}
+        Forcing-term scaling (module docstring).
+    fit_method : {"positions", "forcing-ls", "forcing-lwr"}
+        How ``fit`` learns the weights (module docstring).
+    ridge : float, default 1e-10
+        Ridge regularisation relative to the mean squared regressor norm.
+    hold : {"cubic", "linear"}
+        Input representation within a step of the exact discretisation.
+
+    Attributes
+    ----------
+    weights_ : ndarray, shape (N, D)
+    y0_, yd0_, goal_ : ndarray, shape (D,)
+        Start position, start velocity and goal of the demonstration.
+    tau_ : float
+        Demonstration duration (s). ``dt_`` : its sampling step (s).
+    amplitude_ : ndarray, shape (D,)
+        Demonstration range per dimension (used by ``scaling="amplitude"``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from motorbase import DMP, Trajectory
+    >>> t = np.linspace(0, 1, 501)
+    >>> demo = Trajectory(t, np.c_[10 * t**3 - 15 * t**4 + 6 * t**5])
+    >>> dmp = DMP(n_basis=30).fit(demo)
+    >>> out = dmp.rollout(goal=[2.0])
+    >>> round(float(out.y[-1, 0]), 2)
+    2.0
+    """
+
+    def __init__(self, n_basis: int = 30, alpha_z: float = 25.0, beta_z: float | None = None,
+                 x_end: float = 0.01, width_rule: str = "reference", scaling: str = "goal-start",
+                 fit_method: str = "positions", ridge: float = 1e-10, hold: str = "cubic") -> None:
+        if isinstance(n_basis, bool) or not isinstance(n_basis, (int, np.integer)) or n_basis < 2:
+            raise ParameterError(f"n_basis must be an integer >= 2, got {n_basis!r}")
+        self.n_basis = int(n_basis)
+        self.alpha_z = as_positive(alpha_z, "alpha_z")
+        self.beta_z = None if beta_z is None else as_positive(beta_z, "beta_z")
+        self.x_end = float(x_end)
+        if not 0.0 < self.x_end < 1.0:
+            raise ParameterError(f"x_end must lie in (0, 1), got {x_end!r}")
+        for name, value, allowed in (("width_rule", width_rule, WIDTH_RULES),
+                                     ("scaling", scaling, SCALINGS),
+                                     ("fit_method", fit_method, FIT_METHODS),
+                                     ("hold", hold, HOLDS)):
+            if value not in allowed:
+                raise ParameterError(f"{name} must be one of {allowed}, got {value!r}")
+        self.width_rule = width_rule
+        self.scaling = scaling
+        self.fit_method = fit_method
+        self.ridge = float(ridge)
+        if not np.isfinite(self.ridge) or self.ridge < 0:
+            raise ParameterError(f"ridge must be >= 0, got {ridge!r}")
+        self.hold = hold
+
+    @classmethod
+    def preset(cls, name: str, **overrides: Any) -> "DMP":
+        """A DMP with a named constant set (``PRESETS``: "ijspeert", "jsi") and overrides."""
+        if name not in PRESETS:
+            raise ParameterError(f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")
+        return cls(**{**PRESETS[name], **overrides})
+
+    # ------------------------------------------------------------ components
+    @property
+    def beta(self) -> float:
+        """Effective ``beta_z``."""
+        return self.alpha_z / 4.0 if self.beta_z is None else self.beta_z
+
+    @property
+    def phase_system(self) -> ExponentialPhase:
+        """The canonical system."""
+        return ExponentialPhase.from_end(self.x_end)
+
+    @property
+    def basis(self) -> GaussianBasis:
+        """Kernels over the phase, centres equally spaced in time."""
+        alpha_x = self.phase_system.alpha_x
+        centers = np.exp(-alpha_x * np.linspace(0.0, 1.0, self.n_basis))
+        return GaussianBasis.from_centers(centers, self.width_rule)
+
+    @property
+    def n_dims_(self) -> int:
+        """Number of dimensions D of the fitted primitive."""
+        self._check_fitted()
+        return int(self.weights_.shape[1])
+
+    def discretization(self, tau: float, dt: float) -> SpringDamperDiscretization:
+        """Exact discrete transformation system for ``tau`` and step ``dt`` (memoised)."""
+        return discretize(self.alpha_z, self.beta, tau, dt, self.hold)
+
+    def _regressors(self, t: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Phase ``x`` (T,), its rate (T,), ``Phi = x phi(x)`` (T, N) and ``dPhi/dt`` (T, N).
+
+        The last grid's regressors are memoised (key: grid, tau and the basis
+        hyper-parameters), so repeated rollouts on one time grid skip the kernel evaluation.
+        """
+        key = (t.shape[0], float(t[0]), float(t[-1]), float(tau), self.n_basis, self.x_end,
+               self.width_rule)
+        cached = self.__dict__.get("_regressor_cache")
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        value = self._compute_regressors(t, tau)
+        self.__dict__["_regressor_cache"] = (key, value)
+        return value
+
+    def _compute_regressors(self, t: np.ndarray, tau: float):
+        phase = self.phase_system
+        x = phase.value(t, tau)
+        xd = phase.rate(x, tau)
+        phi, slope = self.basis.normalized_with_slope(x)
+        big_phi = phi * x[:, None]
+        big_phi_dt = (phi + x[:, None] * slope) * xd[:, None]
+        return x, xd, big_phi, big_phi_dt
+
+    def _scale(self, y0: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Forcing scale ``s`` per dimension for the chosen ``scaling``; shape of ``goal``."""
+        if self.scaling == "goal-start":
+            return goal - y0
+        if self.scaling == "amplitude":
+            return np.broadcast_to(self.amplitude_, np.shape(goal)).copy()
+        if self.scaling == "pastor":
+            return np.full(np.shape(goal), self.alpha_z * self.beta)
+        return np.ones(np.shape(goal))
+
+    def _input(self, t: np.ndarray, tau: float, y0: np.ndarray, goal: np.ndarray,
+               weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Input ``u = K g + s f`` (+ Pastor's ``-K (g - y0) x``), ``du/dt`` and phase ``x``."""
+        k = self.alpha_z * self.beta
+        x, xd, big_phi, big_phi_dt = self._regressors(t, tau)
+        s = self._scale(y0, goal)
+        u = k * goal + s * (big_phi @ weights)
+        du = s * (big_phi_dt @ weights)
+        if self.scaling == "pastor":
+            u = u - k * (goal - y0) * x[:, None]
+            du = du - k * (goal - y0) * xd[:, None]
+        return u, du, x
+
+    # ------------------------------------------------------------------- fit
+    def fit(self, traj: Trajectory) -> "DMP":
+        """Learn weights, start state, goal and duration from one demonstration.
+
+        Parameters
+        ----------
+        traj : Trajectory
+            Demonstration, shape (T, D). Non-uniform sampling is resampled to the median
+            step. Needs more samples than basis functions.
+
+        Returns
+        -------
+        self
+        """
+        if not isinstance(traj, Trajectory):
+            raise TrajectoryError(f"fit expects a Trajectory, got {type(traj).__name__}")
+        if traj.dt is None:
+            traj = traj.resample(float(np.median(np.diff(traj.t))))
+        if traj.n_steps <= self.n_basis:
+            raise TrajectoryError(
+                f"the demonstration has {traj.n_steps} samples but n_basis = {self.n_basis}; "
+                "it needs more samples than basis functions"
+            )
+        t = traj.t - traj.t[0]
+        tau = traj.duration
+        dt = float(traj.dt)
+        y = traj.y
+        y0, yd0, goal = y[0].copy(), traj.yd[0].copy(), y[-1].copy()
+        self.amplitude_ = np.ptp(y, axis=0)
+        self.amplitude_[self.amplitude_ <= 0] = 1.0
+        scale = self._scale(y0, goal)
+        span = np.maximum(np.ptp(y, axis=0), 1e-300)
+        small = np.abs(scale) <= _TINY_SCALE * np.maximum(span, np.abs(y0))
+        if self.scaling == "goal-start" and np.any(small):
+            d = int(np.argmax(small))
+            raise ParameterError(
+                f"dimension {d}: the goal equals the start (g - y0 = {scale[d]:.3g}), so the "
+                "'goal-start' forcing scale vanishes; use scaling='amplitude' or 'pastor'"
+            )
+        if self.fit_method == "positions":
+            coef = self._fit_positions(t, tau, dt, y, y0, yd0, goal)
+        else:
+            coef = self._fit_forcing(traj, t, tau, y0, goal)
+        self.weights_ = coef / scale
+        self.y0_, self.yd0_, self.goal_ = y0, yd0, goal
+        self.tau_, self.dt_ = float(tau), dt
+        return self
+
+    def _ridge_solve(self, design: np.ndarray, target: np.ndarray) -> np.ndarray:
+        gram = design.T @ design
+        lam = self.ridge * np.trace(gram) / design.shape[1]
+        n = design.shape[1]
+        rhs = design.T @ target
+        try:
+            import scipy.linalg as sla
+            return sla.solve(gram + lam * np.eye(n), rhs, assume_a="pos")
+        except (np.linalg.LinAlgError, ValueError):
+            return np.linalg.lstsq(design, target, rcond=None)[0]
+
+    def _fit_positions(self, t, tau, dt, y, y0, yd0, goal) -> np.ndarray:
+        disc = self.discretization(tau, dt)
+        k = self.alpha_z * self.beta
+        x, xd, big_phi, big_phi_dt = self._regressors(t, tau)
+        # free response: start state plus attractor input (and Pastor's phase term)
+        u0 = np.broadcast_to(k * goal, y.shape).copy()
+        du0 = np.zeros_like(y)
+        if self.scaling == "pastor":
+            u0 -= k * (goal - y0) * x[:, None]
+            du0 -= k * (goal - y0) * xd[:, None]
+        free = disc.simulate(np.stack([y0, tau * yd0]), disc.input_terms(u0, du0))[:, 0]
+        basis_resp = disc.simulate(np.zeros((2, self.n_basis)),
+                                   disc.input_terms(big_phi, big_phi_dt))[:, 0]
+        return self._ridge_solve(basis_resp, y - free)
+
+    def _fit_forcing(self, traj: Trajectory, t, tau, y0, goal) -> np.ndarray:
+        k = self.alpha_z * self.beta
+        x, _, big_phi, _ = self._regressors(t, tau)
+        target = tau**2 * traj.ydd + self.alpha_z * tau * traj.yd - k * (goal - traj.y)
+        if self.scaling == "pastor":
+            target = target + k * (goal - y0) * x[:, None]
+        if self.fit_method == "forcing-ls":
+            return self._ridge_solve(big_phi, target)
+        psi = self.basis.activations(x)                      # (T, N)
+        num = (psi * x[:, None]).T @ target                  # sum_j psi_ij x_j f_j
+        den = (psi * x[:, None] ** 2).sum(axis=0)[:, None]   # sum_j psi_ij x_j^2
+        return num / (den + 1e-12 * den.max())
+
+    # -------------------------------------------------------------- execution
+    def _defaults(self, y0, yd0, goal, tau, dt):
+        self._check_fitted()
+        n = self.n_dims_
+        y0 = self.y0_ if y0 is None else as_vector(y0, n, "y0")
+        yd0 = (self.yd0_ if yd0 is None else as_vector(yd0, n, "yd0"))
+        goal = self.goal_ if goal is None else as_vector(goal, n, "goal")
+        tau = self.tau_ if tau is None else as_positive(tau, "tau")
+        dt = self.dt_ if dt is None else as_positive(dt, "dt")
+        return y0, yd0, goal, tau, dt
+
+    def _n_steps(self, tau: float, dt: float, duration: float | None) -> int:
+        duration = tau if duration is None else as_positive(duration, "duration")
+        return int(np.floor(duration / dt + 1e-9)) + 1
+
+    def rollout(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
+                goal: ArrayLike | None = None, tau: float | None = None, dt: float | None = None,
+                duration: float | None = None, coupling: Any = None) -> Trajectory:
+        """Execute the primitive; return the trajectory sampled every ``dt`` from t = 0.
+
+        Parameters
+        ----------
+        y0, yd0, goal : array-like, shape (D,), optional
+            Start position, start velocity (units/s) and goal; default: the demonstration's.
+        tau : float, optional
+            Temporal scaling (s); default the demonstration duration. ``tau = k tau_``
+            gives ``y(t) = y_demo(t / k)``.
+        dt : float, optional
+            Sampling step (s); default the demonstration's.
+        duration : float, optional
+            Length of the rollout (s); default ``tau``.
+        coupling : None, (c_v, c_a) or CouplingTerm, optional
+            Coupling (see :mod:`motorbase.core.coupling`). Without coupling the rollout is
+            one vectorised recurrence; with it, it runs the :meth:`runner` loop.
+
+        Returns
+        -------
+        Trajectory
+            ``t`` shape (T,), ``y``, ``yd``, ``ydd`` shape (T, D).
+        """
+        y0, yd0, goal, tau, dt = self._defaults(y0, yd0, goal, tau, dt)
+        n = self._n_steps(tau, dt, duration)
+        t = dt * np.arange(n)
+        if coupling is not None:
+            return self._rollout_coupled(y0, yd0, goal, tau, dt, n, coupling)
+        disc = self.discretization(tau, dt)
+        u, du, _ = self._input(t, tau, y0, goal, self.weights_)
+        x = disc.simulate(np.stack([y0, tau * yd0]), disc.input_terms(u, du))
+        y, z = x[:, 0], x[:, 1]
+        ydd = (self.alpha_z * (-self.beta * y - z) + u) / tau**2
+        return Trajectory(t, y, z / tau, ydd, {"primitive": "DMP"})
+
+    def _rollout_coupled(self, y0, yd0, goal, tau, dt, n, coupling) -> Trajectory:
+        runner = self.runner(y0, goal, dt, yd0=yd0, tau=tau)
+        ys = np.empty((n, y0.size))
+        yds = np.empty_like(ys)
+        ys[0], yds[0] = y0, yd0
+        for k in range(1, n):
+            ys[k], yds[k] = runner.step(coupling)
+        return Trajectory(dt * np.arange(n), ys, yds, meta={"primitive": "DMP", "coupled": True})
+
+    def rollout_batch(self, goals: ArrayLike | None = None, y0s: ArrayLike | None = None,
+                      yd0s: ArrayLike | None = None, taus: ArrayLike | None = None,
+                      dt: float | None = None, duration: float | None = None) -> np.ndarray:
+        """Roll out a batch of goals / starts / time scalings at once (no Python loop).
+
+        Parameters
+        ----------
+        goals, y0s, yd0s : array-like, shape (B, D), optional
+            Per-member goal, start and start velocity (units/s); missing ones default to
+            the demonstration's.
+        taus : array-like, shape (B,), optional
+            Per-member temporal scaling (s).
+        dt : float, optional
+            Step (s) for a member with ``tau = tau_``; member b is sampled at
+            ``t = k dt tau_b / tau_`` so every member has the same number of samples.
+        duration : float, optional
+            Duration for ``tau = tau_`` (s); scaled like ``dt``.
+
+        Returns
+        -------
+        ndarray, shape (B, T, D)
+            Positions.
+
+        Notes
+        -----
+        The discrete rollout is affine in ``(y0, z0, g, s)`` (``s`` the forcing scale), so
+        every member is a superposition of a handful of responses computed once.
+        """
+        self._check_fitted()
+        n_dims = self.n_dims_
+        given = [np.asarray(a, dtype=float) for a in (goals, y0s, yd0s) if a is not None]
+        if taus is not None:
+            taus_arr = np.asarray(taus, dtype=float).ravel()
+            batch = taus_arr.size
+        else:
+            taus_arr = None
+            batch = given[0].shape[0] if given and given[0].ndim == 2 else None
+        if batch is None:
+            raise ParameterError("rollout_batch needs at least one of goals, y0s, yd0s (B, D) or taus (B,)")
+
+        def member_array(a, default, name):
+            if a is None:
+                return np.broadcast_to(default, (batch, n_dims))
+            a = np.asarray(a, dtype=float)
+            if a.shape != (batch, n_dims):
+                raise ParameterError(f"{name} must have shape ({batch}, {n_dims}), got {a.shape}")
+            if not np.all(np.isfinite(a)):
+                raise ParameterError(f"{name} contains non-finite values")
+            return a
+
+        g = member_array(goals, self.goal_, "goals")
+        y0 = member_array(y0s, self.y0_, "y0s")
+        yd0 = member_array(yd0s, self.yd0_, "yd0s")
+        if taus_arr is None:
+            taus_arr = np.full(batch, self.tau_)
+        if not np.all(np.isfinite(taus_arr)) or np.any(taus_arr <= 0):
+            raise ParameterError("taus must be positive and finite")
+        tau_ref = self.tau_
+        dt = self.dt_ if dt is None else as_positive(dt, "dt")
+        n = self._n_steps(tau_ref, dt, duration)
+        t = dt * np.arange(n)
+        disc = self.discretization(tau_ref, dt)
+        k = self.alpha_z * self.beta
+        x, xd, big_phi, big_phi_dt = self._regressors(t, tau_ref)
+        forcing = big_phi @ self.weights_
+        forcing_dt = big_phi_dt @ self.weights_
+        unit = np.ones(n)
+        inputs = np.column_stack([unit, x, forcing])
+        dinputs = np.column_stack([np.zeros(n), xd, forcing_dt])
+        resp = disc.simulate(np.zeros((2, inputs.shape[1])), disc.input_terms(inputs, dinputs))[:, 0]
+        r_const, r_x, r_forcing = resp[:, 0], resp[:, 1], resp[:, 2:]
+        powers = disc.state_transition_powers(n)[:, 0]          # (T, 2): response to y0, z0
+        z0 = taus_arr[:, None] * yd0
+        s = self._scale(y0, g)
+        pastor = -k * (g - y0) if self.scaling == "pastor" else np.zeros_like(g)
+        # member b, dim d: y[b, :, d] = coef[b, d, :] @ responses[d]  (one GEMM per dimension)
+        coef = np.stack([y0, z0, k * g, s, pastor], axis=-1)        # (B, D, 5)
+        out = np.empty((batch, n, n_dims))
+        for d in range(n_dims):                                     # loop over D, not over B
+            responses = np.stack([powers[:, 0], powers[:, 1], r_const, r_forcing[:, d], r_x])
+            out[:, :, d] = coef[:, d, :] @ responses
+        return out
+
+    def runner(self, y0: ArrayLike | None = None, goal: ArrayLike | None = None,
+               dt: float | None = None, yd0: ArrayLike | None = None,
+               tau: float | None = None) -> "DMPRunner":
+        """A :class:`DMPRunner` for step-by-step execution (defaults: the demonstration's)."""
+        y0, yd0, goal, tau, dt = self._defaults(y0, yd0, goal, tau, dt)
+        return DMPRunner(self, y0, yd0, goal, tau, dt)
+
+    # ---------------------------------------------------------- serialisation
+    def _learned_to_dict(self) -> dict[str, Any]:
+        return {"weights": self.weights_.tolist(), "y0": self.y0_.tolist(),
+                "yd0": self.yd0_.tolist(), "goal": self.goal_.tolist(),
+                "tau": self.tau_, "dt": self.dt_, "amplitude": self.amplitude_.tolist()}
+
+    def _learned_from_dict(self, learned: dict[str, Any]) -> None:
+        w = array_from_json(learned["weights"], "weights", (self.n_basis, None))
+        d = w.shape[1]
+        self.y0_ = array_from_json(learned["y0"], "y0", (d,))
+        self.yd0_ = array_from_json(learned["yd0"], "yd0", (d,))
+        self.goal_ = array_from_json(learned["goal"], "goal", (d,))
+        self.amplitude_ = array_from_json(learned["amplitude"], "amplitude", (d,))
+        self.tau_ = as_positive(learned["tau"], "tau")
+        self.dt_ = as_positive(learned["dt"], "dt")
+        self.weights_ = w
+
+
+class _DMPSource:
+    """Input schedule of a DMP from a given phase value on (local time 0 = phase ``x_start``)."""
+
+    def __init__(self, dmp: DMP, y0: np.ndarray, goal: np.ndarray, tau: float,
+                 x_start: float) -> None:
+        self.dmp, self.y0, self.goal, self.tau = dmp, y0, goal, tau
+        self.t_shift = -tau * np.log(x_start) / dmp.phase_system.alpha_x
+
+    def inputs(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        u, du, _ = self.dmp._input(t + self.t_shift, self.tau, self.y0, self.goal,
+                                   self.dmp.weights_)
+        return u, du
+
+    def phase(self, t: float) -> float:
+        return float(self.dmp.phase_system.value(t + self.t_shift, self.tau))
+
+
+class DMPRunner(Runner):
+    """Step-by-step DMP execution; ``goal`` and ``tau`` may change between steps.
+
+    A goal change takes effect from the next step (the phase is unaffected). A ``tau``
+    change keeps the phase and the physical velocity continuous.
+    """
+
+    def __init__(self, dmp: DMP, y0: np.ndarray, yd0: np.ndarray, goal: np.ndarray,
+                 tau: float, dt: float) -> None:
+        self._dmp = dmp
+        self._y_start = y0.copy()
+        self._goal = goal.copy()
+        self._tau = tau
+        super().__init__(dmp.discretization(tau, dt), _DMPSource(dmp, y0, goal, tau, 1.0),
+                         y0, tau * yd0)
+
+    @property
+    def goal(self) -> np.ndarray:
+        """Current goal, shape (D,)."""
+        return self._goal.copy()
+
+    @goal.setter
+    def goal(self, value: ArrayLike) -> None:
+        self._goal = as_vector(value, self._goal.size, "goal")
+        self._rebase(self._disc, _DMPSource(self._dmp, self._y_start, self._goal, self._tau,
+                                            self.phase))
+
+    @property
+    def tau(self) -> float:
+        """Current temporal scaling (s)."""
+        return self._tau
+
+    @tau.setter
+    def tau(self, value: float) -> None:
+        tau = as_positive(value, "tau")
+        phase = self.phase
+        scale = tau / self._tau
+        self._tau = tau
+        self._rebase(self._dmp.discretization(tau, self.dt),
+                     _DMPSource(self._dmp, self._y_start, self._goal, tau, phase), scale)
