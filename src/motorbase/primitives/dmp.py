@@ -309,9 +309,10 @@ class DMP(Primitive):
         self._check_fitted()
         n = self.n_dims_
         y0 = self.y0_ if y0 is None else as_vector(y0, n, "y0")
-        yd0 = (self.yd0_ if yd0 is None else as_vector(yd0, n, "yd0"))
         goal = self.goal_ if goal is None else as_vector(goal, n, "goal")
         tau = self.tau_ if tau is None else as_positive(tau, "tau")
+        # default start velocity: the demonstration's, temporally scaled (z0 = tau yd0 kept)
+        yd0 = self.yd0_ * (self.tau_ / tau) if yd0 is None else as_vector(yd0, n, "yd0")
         dt = self.dt_ if dt is None else as_positive(dt, "dt")
         return y0, yd0, goal, tau, dt
 
@@ -327,7 +328,9 @@ class DMP(Primitive):
         Parameters
         ----------
         y0, yd0, goal : array-like, shape (D,), optional
-            Start position, start velocity (units/s) and goal; default: the demonstration's.
+            Start position, start velocity (units/s) and goal; default: the demonstration's
+            (the default start velocity is scaled by ``tau_ / tau``, so that changing ``tau``
+            alone is a pure temporal scaling of the demonstration).
         tau : float, optional
             Temporal scaling (s); default the demonstration duration. ``tau = k tau_``
             gives ``y(t) = y_demo(t / k)``.
@@ -417,11 +420,12 @@ class DMP(Primitive):
 
         g = member_array(goals, self.goal_, "goals")
         y0 = member_array(y0s, self.y0_, "y0s")
-        yd0 = member_array(yd0s, self.yd0_, "yd0s")
         if taus_arr is None:
             taus_arr = np.full(batch, self.tau_)
         if not np.all(np.isfinite(taus_arr)) or np.any(taus_arr <= 0):
             raise ParameterError("taus must be positive and finite")
+        yd0_default = self.yd0_[None, :] * (self.tau_ / taus_arr)[:, None]
+        yd0 = member_array(yd0s, yd0_default, "yd0s")
         tau_ref = self.tau_
         dt = self.dt_ if dt is None else as_positive(dt, "dt")
         n = self._n_steps(tau_ref, dt, duration)

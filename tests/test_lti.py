@@ -1,0 +1,70 @@
+"""Exact discretisation of the spring-damper against analytical and reference solutions."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from motorbase.core.lti import SpringDamperDiscretization, discretize
+from motorbase.errors import ParameterError
+
+
+def _reference(alpha, beta, tau, u, du_unused, t, x0):
+    def rhs(tt, s):
+        y, z = s
+        return [z / tau, (alpha * (-beta * y - z) + u(tt)) / tau]
+
+    sol = solve_ivp(rhs, (t[0], t[-1]), x0, t_eval=t, rtol=1e-12, atol=1e-13, method="DOP853")
+    return sol.y.T
+
+
+def test_cubic_hold_is_exact_for_cubic_input():
+    disc = SpringDamperDiscretization(25.0, 6.25, 0.7, 0.01)
+    t = np.arange(101) * 0.01
+    coeffs = np.array([3.0, -2.0, 5.0, 1.5])
+    u = np.polyval(coeffs, t)
+    du = np.polyval(np.polyder(coeffs), t)
+    x = disc.simulate(np.array([0.2, -0.1]), disc.input_terms(u, du))
+    ref = _reference(25.0, 6.25, 0.7, lambda s: np.polyval(coeffs, s), None, t, [0.2, -0.1])
+    np.testing.assert_allclose(x, ref, atol=1e-10)
+
+
+def test_smooth_input_error_fourth_order():
+    errs = []
+    for dt in (0.02, 0.01, 0.005):
+        disc = SpringDamperDiscretization(25.0, 6.25, 1.0, dt)
+        t = np.arange(int(round(1 / dt)) + 1) * dt
+        u, du = 100 * np.sin(7 * t), 700 * np.cos(7 * t)
+        x = disc.simulate(np.zeros(2), disc.input_terms(u, du))
+        ref = _reference(25.0, 6.25, 1.0, lambda s: 100 * np.sin(7 * s), None, t, [0.0, 0.0])
+        errs.append(np.abs(x - ref).max())
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(orders > 3.5), (errs, orders)
+
+
+def test_lfilter_recurrence_equals_loop():
+    disc = SpringDamperDiscretization(48.0, 12.0, 2.0, 0.001)
+    rng = np.random.default_rng(1)
+    v = rng.normal(size=(999, 2, 4))
+    x0 = rng.normal(size=(2, 4))
+    fast = disc.simulate(x0, v)
+    loop = [x0]
+    for k in range(999):
+        loop.append(disc.Ad @ loop[-1] + v[k])
+    np.testing.assert_allclose(fast, np.array(loop), atol=1e-10)
+
+
+def test_critical_double_pole():
+    tau, dt = 0.5, 0.01
+    disc = SpringDamperDiscretization(25.0, 6.25, tau, dt)
+    eig = np.linalg.eigvals(disc.Ad)
+    np.testing.assert_allclose(eig, np.exp(-25.0 / (2 * tau) * dt), rtol=1e-6)
+
+
+def test_memoised_and_validated():
+    assert discretize(25.0, 6.25, 1.0, 0.001) is discretize(25.0, 6.25, 1.0, 0.001)
+    for bad in (dict(tau=0.0), dict(dt=-1.0), dict(alpha=np.nan)):
+        kw = dict(alpha=25.0, beta=6.25, tau=1.0, dt=0.01) | bad
+        with pytest.raises(ParameterError):
+            SpringDamperDiscretization(**kw)
+    with pytest.raises(ParameterError, match="hold"):
+        SpringDamperDiscretization(25.0, 6.25, 1.0, 0.01, hold="zoh")
