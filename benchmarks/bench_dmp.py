@@ -48,6 +48,7 @@ import peers
 HERE = Path(__file__).resolve().parent
 RESULTS_PATH = HERE / "RESULTS.md"
 MOTORBASE = "motorbase"
+MOTORBASE_COLD = "motorbase (cold caches)"
 N_BASIS = 50
 
 
@@ -124,11 +125,36 @@ class MotorbaseAdapter(peers._Adapter):
         return y
 
 
+class MotorbaseColdAdapter(MotorbaseAdapter):
+    """motorbase with its memoised designs, regressors and discretisations cleared per call.
+
+    motorbase caches the basis design of the last time grid (fit and rollout) and the
+    discrete matrices per (tau, dt). Repeated calls on one grid, as in the warm rows, hit
+    those caches; this row shows the cost of the first call on a new grid.
+    """
+
+    name = MOTORBASE_COLD
+
+    def fit(self) -> None:
+        from motorbase.primitives.dmp import clear_caches
+
+        clear_caches()
+        super().fit()
+
+    def rollout(self) -> np.ndarray:
+        from motorbase.primitives.dmp import clear_caches
+
+        clear_caches()
+        self.dmp.__dict__.pop("_regressor_cache", None)
+        return super().rollout()
+
+
 def library_factories(skip_reason: str | None) -> dict[str, Callable]:
     """All adapter factories in table order; motorbase only when importable."""
     factories: dict[str, Callable] = {}
     if skip_reason is None:
         factories[MOTORBASE] = MotorbaseAdapter
+        factories[MOTORBASE_COLD] = MotorbaseColdAdapter
     factories.update(peers.PEERS)
     return factories
 
@@ -452,15 +478,19 @@ def table_a(res: dict[str, dict]) -> tuple[list[str], list[list[str]]]:
 
 
 def table_ratios(res: dict[str, dict]) -> tuple[list[str], list[list[str]]]:
-    """peer_time / motorbase_time for fit, rollout and step (median and mean)."""
+    """peer_time / motorbase_time for fit, rollout and step; fit and rollout also vs cold caches."""
     ours = res.get(MOTORBASE)
+    cold = res.get(MOTORBASE_COLD)
     keys = ("fit_s", "rollout_s", "step_s", "step_mean_s")
-    head = ["peer", "fit", "rollout", "step (median)", "step (mean)"]
+    head = ["peer", "fit", "fit (vs cold)", "rollout", "rollout (vs cold)", "step (median)",
+            "step (mean)"]
     rows = []
     for n, r in res.items():
-        if n == MOTORBASE:
+        if n in (MOTORBASE, MOTORBASE_COLD):
             continue
-        rows.append([n] + [_ratio(r[k], ours[k] if ours else None) for k in keys])
+        warm = [_ratio(r[k], ours[k] if ours else None) for k in keys]
+        rows.append([n, warm[0], _ratio(r["fit_s"], cold["fit_s"] if cold else None), warm[1],
+                     _ratio(r["rollout_s"], cold["rollout_s"] if cold else None), warm[2], warm[3]])
     return head, rows
 
 

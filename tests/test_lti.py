@@ -68,3 +68,11 @@ def test_memoised_and_validated():
             SpringDamperDiscretization(**kw)
     with pytest.raises(ParameterError, match="hold"):
         SpringDamperDiscretization(25.0, 6.25, 1.0, 0.01, hold="zoh")
+
+
+def test_positions_equal_simulate_component():
+    disc = SpringDamperDiscretization(25.0, 6.25, 1.3, 0.002)
+    rng = np.random.default_rng(5)
+    u, du, x0 = rng.normal(size=(400, 3)), rng.normal(size=(400, 3)), rng.normal(size=(2, 3))
+    full = disc.simulate(x0, disc.input_terms(u, du))
+    np.testing.assert_allclose(disc.positions(x0, u, du), full[:, 0], atol=1e-11)

@@ -136,12 +136,24 @@ class SpringDamperDiscretization:
             Their time derivatives (input units per second); ignored for ``hold="linear"``.
         """
         u = np.asarray(u, dtype=float)
-        extra = (slice(None), slice(None)) + (None,) * (u.ndim - 1)
-        v = self.g0[None, :][extra] * u[:-1, None] + self.g1[None, :][extra] * u[1:, None]
-        if self.hold == "cubic":
-            du = np.asarray(du, dtype=float)
-            v = v + self.h0[None, :][extra] * du[:-1, None] + self.h1[None, :][extra] * du[1:, None]
+        du = np.asarray(du, dtype=float)
+        v = np.empty((u.shape[0] - 1, 2) + u.shape[1:])
+        for c in (0, 1):
+            vc = v[:, c]
+            np.multiply(u[:-1], self.g0[c], out=vc)
+            vc += self.g1[c] * u[1:]
+            if self.hold == "cubic":
+                vc += self.h0[c] * du[:-1]
+                vc += self.h1[c] * du[1:]
         return v
+
+    def _step_taps(self, c: int) -> tuple[np.ndarray, np.ndarray]:
+        """FIR taps on ``(u_k, u_{k+1}, u_{k+2})`` and on ``du`` of ``v_{k+1} + (Ad - tr I) v_k``."""
+        m = self.Ad - np.trace(self.Ad) * np.eye(2)
+        taps = []
+        for a, b in ((self.g0, self.g1), (self.h0, self.h1)):
+            taps.append(np.array([m[c] @ a, a[c] + m[c] @ b, b[c]]))
+        return taps[0], taps[1]
 
     # -------------------------------------------------------------- simulation
     def simulate(self, x0: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -172,17 +184,56 @@ class SpringDamperDiscretization:
         if n == 1:
             return out
         ad = self.Ad
-        out[1] = np.tensordot(ad, x0, axes=(1, 0)) + v[0]
+        out[1, 0] = ad[0, 0] * x0[0] + ad[0, 1] * x0[1] + v[0, 0]
+        out[1, 1] = ad[1, 0] * x0[0] + ad[1, 1] * x0[1] + v[0, 1]
         if n == 2:
             return out
+        m = ad - np.trace(ad) * np.eye(2)
+        for c in (0, 1):
+            e = v[1:, c] + m[c, 0] * v[:-1, 0]
+            e += m[c, 1] * v[:-1, 1]
+            out[2:, c] = self._recurrence(e, out[0, c], out[1, c])
+        return out
+
+    def _recurrence(self, e: np.ndarray, x0: np.ndarray, x1: np.ndarray) -> np.ndarray:
+        """Solve ``x_{k+2} = tr x_{k+1} - det x_k + e_k`` for ``k >= 0`` given ``x0, x1``."""
+        ad = self.Ad
         tr = ad[0, 0] + ad[1, 1]
         det = ad[0, 0] * ad[1, 1] - ad[0, 1] * ad[1, 0]
-        m = ad - tr * np.eye(2)
-        e = v[1:] + np.moveaxis(np.tensordot(m, v[:-1], axes=(1, 1)), 0, 1)
-        a = np.array([1.0, -tr, det])
-        zi = np.stack([tr * out[1] - det * out[0], -det * out[1]])
-        filtered, _ = lfilter([1.0], a, e, axis=0, zi=zi)
-        out[2:] = filtered
+        zi = np.stack([tr * x1 - det * x0, -det * x1])
+        filtered, _ = lfilter([1.0], [1.0, -tr, det], e, axis=0, zi=zi)
+        return filtered
+
+    def positions(self, x0: np.ndarray, u: np.ndarray, du: np.ndarray) -> np.ndarray:
+        """Position component only of the rollout driven by ``(u, du)``, shape ``(T,) + u.shape[1:]``.
+
+        Equivalent to ``simulate(x0, input_terms(u, du))[:, 0]`` with fewer temporaries: the
+        filter input is a 3-tap FIR of ``u`` and ``du`` (see :meth:`simulate`).
+        """
+        u = np.asarray(u, dtype=float)
+        du = np.asarray(du, dtype=float)
+        x0 = np.asarray(x0, dtype=float)
+        n = u.shape[0]
+        out = np.empty(u.shape)
+        out[0] = x0[0]
+        if n == 1:
+            return out
+        ad = self.Ad
+        v0 = self.g0[0] * u[0] + self.g1[0] * u[1]
+        if self.hold == "cubic":
+            v0 = v0 + self.h0[0] * du[0] + self.h1[0] * du[1]
+        out[1] = ad[0, 0] * x0[0] + ad[0, 1] * x0[1] + v0
+        if n == 2:
+            return out
+        tu, tdu = self._step_taps(0)
+        e = tu[0] * u[:-2]
+        e += tu[1] * u[1:-1]
+        e += tu[2] * u[2:]
+        if self.hold == "cubic":
+            e += tdu[0] * du[:-2]
+            e += tdu[1] * du[1:-1]
+            e += tdu[2] * du[2:]
+        out[2:] = self._recurrence(e, out[0], out[1])
         return out
 
     def state_transition_powers(self, n: int) -> np.ndarray:

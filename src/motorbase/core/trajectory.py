@@ -124,24 +124,24 @@ class Trajectory:
                 f"is not after t[{i}] = {t_arr[i]!r}"
             )
         y_arr = _as_2d(as_finite_array(y, "y"), "y", n)
-        order = 2 if n >= 3 else 1
-        if yd is None:
-            yd_arr = np.gradient(y_arr, t_arr, axis=0, edge_order=order)
-        else:
-            yd_arr = _as_2d(as_finite_array(yd, "yd"), "yd", n)
-        if ydd is None:
-            ydd_arr = np.gradient(yd_arr, t_arr, axis=0, edge_order=order)
-        else:
-            ydd_arr = _as_2d(as_finite_array(ydd, "ydd"), "ydd", n)
-        for name, arr in (("yd", yd_arr), ("ydd", ydd_arr)):
+        derivs = []
+        for name, value in (("yd", yd), ("ydd", ydd)):
+            if value is None:
+                derivs.append(None)
+                continue
+            arr = _as_2d(as_finite_array(value, name), name, n)
             if arr.shape != y_arr.shape:
                 raise TrajectoryError(f"{name} has shape {arr.shape}, y has {y_arr.shape}")
-        meta_dict = dict(meta or {})
+            derivs.append(_frozen(arr))
         object.__setattr__(self, "_t", _frozen(t_arr))
         object.__setattr__(self, "_y", _frozen(y_arr))
-        object.__setattr__(self, "_yd", _frozen(yd_arr))
-        object.__setattr__(self, "_ydd", _frozen(ydd_arr))
-        object.__setattr__(self, "_meta", meta_dict)
+        object.__setattr__(self, "_yd", derivs[0])
+        object.__setattr__(self, "_ydd", derivs[1])
+        object.__setattr__(self, "_meta", dict(meta or {}))
+
+    def _derivative(self, values: np.ndarray) -> np.ndarray:
+        order = 2 if self._t.shape[0] >= 3 else 1
+        return _frozen(np.gradient(values, self._t, axis=0, edge_order=order))
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError("Trajectory is immutable; build a new one instead")
@@ -159,12 +159,17 @@ class Trajectory:
 
     @property
     def yd(self) -> np.ndarray:
-        """Velocities, shape (T, D), units of y per second (read-only)."""
+        """Velocities, shape (T, D), units of y per second (read-only; computed on first use)."""
+        if self._yd is None:
+            object.__setattr__(self, "_yd", self._derivative(self._y))
         return self._yd
 
     @property
     def ydd(self) -> np.ndarray:
-        """Accelerations, shape (T, D), units of y per second squared (read-only)."""
+        """Accelerations, shape (T, D), units of y per second squared (read-only; computed on
+        first use as the finite-difference derivative of ``yd``)."""
+        if self._ydd is None:
+            object.__setattr__(self, "_ydd", self._derivative(self.yd))
         return self._ydd
 
     @property
@@ -213,8 +218,8 @@ class Trajectory:
         return (
             np.array_equal(self._t, other._t)
             and np.array_equal(self._y, other._y)
-            and np.array_equal(self._yd, other._yd)
-            and np.array_equal(self._ydd, other._ydd)
+            and np.array_equal(self.yd, other.yd)
+            and np.array_equal(self.ydd, other.ydd)
             and self._meta == other._meta
         )
 
@@ -241,7 +246,7 @@ class Trajectory:
         if n < 2:
             raise TrajectoryError(f"dt = {dt} s is longer than the duration {self.duration} s")
         t_new = self._t[0] + dt * np.arange(n)
-        spline = CubicHermiteSpline(self._t, self._y, self._yd, axis=0)
+        spline = CubicHermiteSpline(self._t, self._y, self.yd, axis=0)
         return Trajectory(t_new, spline(t_new), spline(t_new, 1), spline(t_new, 2), self._meta)
 
     def slice(self, t0: float, t1: float) -> "Trajectory":
@@ -252,14 +257,14 @@ class Trajectory:
                 f"slice [{t0}, {t1}] s holds {int(mask.sum())} samples; at least 2 are needed "
                 f"(trajectory spans [{self._t[0]}, {self._t[-1]}] s)"
             )
-        return Trajectory(self._t[mask], self._y[mask], self._yd[mask], self._ydd[mask], self._meta)
+        return Trajectory(self._t[mask], self._y[mask], self.yd[mask], self.ydd[mask], self._meta)
 
     # --------------------------------------------------------------------- I/O
     def to_npz(self, path: str | Path) -> None:
         """Write ``t, y, yd, ydd`` and JSON metadata to an ``.npz`` file (no pickle)."""
         header = json.dumps({"format": "motorbase.trajectory", "version": TRAJECTORY_FORMAT_VERSION,
                              "meta": self._meta})
-        np.savez(Path(path), t=self._t, y=self._y, yd=self._yd, ydd=self._ydd,
+        np.savez(Path(path), t=self._t, y=self._y, yd=self.yd, ydd=self.ydd,
                  header=np.array(header))
 
     @classmethod

@@ -35,10 +35,12 @@ eq. 2.9). ``"forcing-lwr"`` -- the historical locally weighted regression per ke
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.linalg import cho_factor, cho_solve
 
 from ..core.basis import WIDTH_RULES, GaussianBasis
 from ..core.lti import HOLDS, SpringDamperDiscretization, discretize
@@ -49,7 +51,7 @@ from ..errors import ParameterError, TrajectoryError
 from ._base import Primitive, as_positive, as_vector
 from ._runner import Runner
 
-__all__ = ["DMP", "SCALINGS", "FIT_METHODS", "PRESETS"]
+__all__ = ["DMP", "DMPRunner", "SCALINGS", "FIT_METHODS", "PRESETS", "clear_caches"]
 
 SCALINGS = ("goal-start", "amplitude", "none", "pastor")
 FIT_METHODS = ("positions", "forcing-ls", "forcing-lwr")
@@ -61,6 +63,33 @@ PRESETS: dict[str, dict[str, Any]] = {
             "width_rule": "jsi"},
 }
 _TINY_SCALE = 1e-10
+_DESIGN_CACHE: "OrderedDict[tuple, tuple]" = OrderedDict()
+_DESIGN_CACHE_ENTRIES = 8
+_DESIGN_CACHE_MAX_SIZE = 2_000_000  # floats per cached response matrix
+
+
+def clear_caches() -> None:
+    """Empty the memoised fit designs and discretisations (e.g. to time a cold fit)."""
+    _DESIGN_CACHE.clear()
+    discretize.cache_clear()
+
+
+def _ridge_factor(design: np.ndarray, ridge: float):
+    """Cholesky factor of ``design^T design + lam I`` (``None`` when ridge = 0: use lstsq)."""
+    if ridge <= 0:
+        return None
+    gram = design.T @ design
+    lam = ridge * np.trace(gram) / design.shape[1]
+    try:
+        return cho_factor(gram + lam * np.eye(design.shape[1]), check_finite=False)
+    except np.linalg.LinAlgError:
+        return None
+
+
+def _solve_factored(design: np.ndarray, factor, target: np.ndarray) -> np.ndarray:
+    if factor is None:
+        return np.linalg.lstsq(design, target, rcond=None)[0]
+    return cho_solve(factor, design.T @ target, check_finite=False)
 
 
 class DMP(Primitive):
@@ -266,30 +295,45 @@ class DMP(Primitive):
         return self
 
     def _ridge_solve(self, design: np.ndarray, target: np.ndarray) -> np.ndarray:
-        gram = design.T @ design
-        lam = self.ridge * np.trace(gram) / design.shape[1]
-        n = design.shape[1]
-        rhs = design.T @ target
-        try:
-            import scipy.linalg as sla
-            return sla.solve(gram + lam * np.eye(n), rhs, assume_a="pos")
-        except (np.linalg.LinAlgError, ValueError):
-            return np.linalg.lstsq(design, target, rcond=None)[0]
+        """``argmin ||design c - target||^2 + lam ||c||^2``, ``lam = ridge * mean column norm^2``."""
+        factor = _ridge_factor(design, self.ridge)
+        return _solve_factored(design, factor, target)
+
+    def _position_design(self, t: np.ndarray, tau: float, dt: float):
+        """Exact discrete position responses ``R`` (T, N) to each basis input, and R's ridge factor.
+
+        Memoised per time grid and hyper-parameters (a few entries), so fitting many
+        demonstrations recorded on one grid reuses it; ``clear_caches()`` empties it.
+        """
+        key = (type(self).__name__, self.n_basis, self.x_end, self.width_rule, self.alpha_z,
+               self.beta, self.hold, self.ridge, t.shape[0], float(t[-1]), float(tau), float(dt))
+        hit = _DESIGN_CACHE.get(key)
+        if hit is not None:
+            _DESIGN_CACHE.move_to_end(key)
+            return hit
+        disc = self.discretization(tau, dt)
+        _, _, big_phi, big_phi_dt = self._regressors(t, tau)
+        responses = disc.positions(np.zeros((2, self.n_basis)), big_phi, big_phi_dt)
+        value = (responses, _ridge_factor(responses, self.ridge))
+        if responses.size <= _DESIGN_CACHE_MAX_SIZE:
+            _DESIGN_CACHE[key] = value
+            while len(_DESIGN_CACHE) > _DESIGN_CACHE_ENTRIES:
+                _DESIGN_CACHE.popitem(last=False)
+        return value
 
     def _fit_positions(self, t, tau, dt, y, y0, yd0, goal) -> np.ndarray:
         disc = self.discretization(tau, dt)
         k = self.alpha_z * self.beta
-        x, xd, big_phi, big_phi_dt = self._regressors(t, tau)
         # free response: start state plus attractor input (and Pastor's phase term)
         u0 = np.broadcast_to(k * goal, y.shape).copy()
         du0 = np.zeros_like(y)
         if self.scaling == "pastor":
+            x, xd, _, _ = self._regressors(t, tau)
             u0 -= k * (goal - y0) * x[:, None]
             du0 -= k * (goal - y0) * xd[:, None]
-        free = disc.simulate(np.stack([y0, tau * yd0]), disc.input_terms(u0, du0))[:, 0]
-        basis_resp = disc.simulate(np.zeros((2, self.n_basis)),
-                                   disc.input_terms(big_phi, big_phi_dt))[:, 0]
-        return self._ridge_solve(basis_resp, y - free)
+        free = disc.positions(np.stack([y0, tau * yd0]), u0, du0)
+        responses, factor = self._position_design(t, tau, dt)
+        return _solve_factored(responses, factor, y - free)
 
     def _fit_forcing(self, traj: Trajectory, t, tau, y0, goal) -> np.ndarray:
         k = self.alpha_z * self.beta
@@ -438,7 +482,7 @@ class DMP(Primitive):
         unit = np.ones(n)
         inputs = np.column_stack([unit, x, forcing])
         dinputs = np.column_stack([np.zeros(n), xd, forcing_dt])
-        resp = disc.simulate(np.zeros((2, inputs.shape[1])), disc.input_terms(inputs, dinputs))[:, 0]
+        resp = disc.positions(np.zeros((2, inputs.shape[1])), inputs, dinputs)
         r_const, r_x, r_forcing = resp[:, 0], resp[:, 1], resp[:, 2:]
         powers = disc.state_transition_powers(n)[:, 0]          # (T, 2): response to y0, z0
         z0 = taus_arr[:, None] * yd0
