@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from motorbase import DMP, Trajectory, load_primitive
 from motorbase.errors import NotFittedError, ParameterError, SerializationError, TrajectoryError
 
-from conftest import make_demo, min_jerk
+from conftest import make_demo
 
 
 def _zero_weight_dmp(demo, **kw):

@@ -25,8 +25,8 @@ def test_immutable(demo3):
         demo3.y[0, 0] = 5.0
 
 
-@pytest.mark.parametrize("bad, where", [(np.nan, "index (3, 1)"), (np.inf, "index (3, 1)")])
-def test_non_finite_names_index(bad, where):
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_names_index(bad):
     y = np.zeros((10, 2))
     y[3, 1] = bad
     with pytest.raises(TrajectoryError, match=r"index \(3, 1\)"):

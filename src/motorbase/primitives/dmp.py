@@ -35,12 +35,10 @@ eq. 2.9). ``"forcing-lwr"`` -- the historical locally weighted regression per ke
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.linalg import cho_factor, cho_solve
 
 from ..core.basis import WIDTH_RULES, GaussianBasis
 from ..core.lti import HOLDS, SpringDamperDiscretization, discretize
@@ -49,7 +47,7 @@ from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
 from ._base import Primitive, as_positive, as_vector
-from ._runner import Runner
+from ._fitting import cached_design, clear_caches, ridge_factor, solve_factored
 
 __all__ = ["DMP", "DMPRunner", "SCALINGS", "FIT_METHODS", "PRESETS", "clear_caches"]
 
@@ -63,33 +61,6 @@ PRESETS: dict[str, dict[str, Any]] = {
             "width_rule": "jsi"},
 }
 _TINY_SCALE = 1e-10
-_DESIGN_CACHE: "OrderedDict[tuple, tuple]" = OrderedDict()
-_DESIGN_CACHE_ENTRIES = 8
-_DESIGN_CACHE_MAX_SIZE = 2_000_000  # floats per cached response matrix
-
-
-def clear_caches() -> None:
-    """Empty the memoised fit designs and discretisations (e.g. to time a cold fit)."""
-    _DESIGN_CACHE.clear()
-    discretize.cache_clear()
-
-
-def _ridge_factor(design: np.ndarray, ridge: float):
-    """Cholesky factor of ``design^T design + lam I`` (``None`` when ridge = 0: use lstsq)."""
-    if ridge <= 0:
-        return None
-    gram = design.T @ design
-    lam = ridge * np.trace(gram) / design.shape[1]
-    try:
-        return cho_factor(gram + lam * np.eye(design.shape[1]), check_finite=False)
-    except np.linalg.LinAlgError:
-        return None
-
-
-def _solve_factored(design: np.ndarray, factor, target: np.ndarray) -> np.ndarray:
-    if factor is None:
-        return np.linalg.lstsq(design, target, rcond=None)[0]
-    return cho_solve(factor, design.T @ target, check_finite=False)
 
 
 class DMP(Primitive):
@@ -296,8 +267,8 @@ class DMP(Primitive):
 
     def _ridge_solve(self, design: np.ndarray, target: np.ndarray) -> np.ndarray:
         """``argmin ||design c - target||^2 + lam ||c||^2``, ``lam = ridge * mean column norm^2``."""
-        factor = _ridge_factor(design, self.ridge)
-        return _solve_factored(design, factor, target)
+        factor = ridge_factor(design, self.ridge)
+        return solve_factored(design, factor, target)
 
     def _position_design(self, t: np.ndarray, tau: float, dt: float):
         """Exact discrete position responses ``R`` (T, N) to each basis input, and R's ridge factor.
@@ -307,19 +278,14 @@ class DMP(Primitive):
         """
         key = (type(self).__name__, self.n_basis, self.x_end, self.width_rule, self.alpha_z,
                self.beta, self.hold, self.ridge, t.shape[0], float(t[-1]), float(tau), float(dt))
-        hit = _DESIGN_CACHE.get(key)
-        if hit is not None:
-            _DESIGN_CACHE.move_to_end(key)
-            return hit
-        disc = self.discretization(tau, dt)
-        _, _, big_phi, big_phi_dt = self._regressors(t, tau)
-        responses = disc.positions(np.zeros((2, self.n_basis)), big_phi, big_phi_dt)
-        value = (responses, _ridge_factor(responses, self.ridge))
-        if responses.size <= _DESIGN_CACHE_MAX_SIZE:
-            _DESIGN_CACHE[key] = value
-            while len(_DESIGN_CACHE) > _DESIGN_CACHE_ENTRIES:
-                _DESIGN_CACHE.popitem(last=False)
-        return value
+
+        def build():
+            disc = self.discretization(tau, dt)
+            _, _, big_phi, big_phi_dt = self._regressors(t, tau)
+            responses = disc.positions(np.zeros((2, self.n_basis)), big_phi, big_phi_dt)
+            return responses, ridge_factor(responses, self.ridge)
+
+        return cached_design(key, build, t.shape[0] * self.n_basis)
 
     def _fit_positions(self, t, tau, dt, y, y0, yd0, goal) -> np.ndarray:
         disc = self.discretization(tau, dt)
@@ -333,7 +299,7 @@ class DMP(Primitive):
             du0 -= k * (goal - y0) * xd[:, None]
         free = disc.positions(np.stack([y0, tau * yd0]), u0, du0)
         responses, factor = self._position_design(t, tau, dt)
-        return _solve_factored(responses, factor, y - free)
+        return solve_factored(responses, factor, y - free)
 
     def _fit_forcing(self, traj: Trajectory, t, tau, y0, goal) -> np.ndarray:
         k = self.alpha_z * self.beta
@@ -521,60 +487,4 @@ class DMP(Primitive):
         self.weights_ = w
 
 
-class _DMPSource:
-    """Input schedule of a DMP from a given phase value on (local time 0 = phase ``x_start``)."""
-
-    def __init__(self, dmp: DMP, y0: np.ndarray, goal: np.ndarray, tau: float,
-                 x_start: float) -> None:
-        self.dmp, self.y0, self.goal, self.tau = dmp, y0, goal, tau
-        self.t_shift = -tau * np.log(x_start) / dmp.phase_system.alpha_x
-
-    def inputs(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        u, du, _ = self.dmp._input(t + self.t_shift, self.tau, self.y0, self.goal,
-                                   self.dmp.weights_)
-        return u, du
-
-    def phase(self, t: float) -> float:
-        return float(self.dmp.phase_system.value(t + self.t_shift, self.tau))
-
-
-class DMPRunner(Runner):
-    """Step-by-step DMP execution; ``goal`` and ``tau`` may change between steps.
-
-    A goal change takes effect from the next step (the phase is unaffected). A ``tau``
-    change keeps the phase and the physical velocity continuous.
-    """
-
-    def __init__(self, dmp: DMP, y0: np.ndarray, yd0: np.ndarray, goal: np.ndarray,
-                 tau: float, dt: float) -> None:
-        self._dmp = dmp
-        self._y_start = y0.copy()
-        self._goal = goal.copy()
-        self._tau = tau
-        super().__init__(dmp.discretization(tau, dt), _DMPSource(dmp, y0, goal, tau, 1.0),
-                         y0, tau * yd0)
-
-    @property
-    def goal(self) -> np.ndarray:
-        """Current goal, shape (D,)."""
-        return self._goal.copy()
-
-    @goal.setter
-    def goal(self, value: ArrayLike) -> None:
-        self._goal = as_vector(value, self._goal.size, "goal")
-        self._rebase(self._disc, _DMPSource(self._dmp, self._y_start, self._goal, self._tau,
-                                            self.phase))
-
-    @property
-    def tau(self) -> float:
-        """Current temporal scaling (s)."""
-        return self._tau
-
-    @tau.setter
-    def tau(self, value: float) -> None:
-        tau = as_positive(value, "tau")
-        phase = self.phase
-        scale = tau / self._tau
-        self._tau = tau
-        self._rebase(self._dmp.discretization(tau, self.dt),
-                     _DMPSource(self._dmp, self._y_start, self._goal, tau, phase), scale)
+from ._dmp_runner import DMPRunner  # noqa: E402  (runner needs the DMP class)
