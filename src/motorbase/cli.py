@@ -1,0 +1,369 @@
+"""The ``motorbase`` command line (typer + rich; extra ``motorbase[cli]``).
+
+Commands::
+
+    motorbase demo [--out motorbase-out] [--small]     every scenario + OUT/report.html
+    motorbase run NAME [--out DIR] [--config JSON] [--small]
+    motorbase scenarios                                list the registered scenarios
+    motorbase fit DEMO.npz|DEMO.csv -o prim.json [--n-basis 50] [--kind dmp] [--param K=V]
+    motorbase rollout prim.json -o out.csv|out.npz [--goal 1,2] [--y0 0,0] [--tau S] [--dt S]
+    motorbase bench [ARGS ...]                         benchmarks/bench_dmp.py (source checkout)
+
+Errors raised on purpose by motorbase (``motorbase.errors``) and file-system errors are
+caught here and printed as one red line on stderr, with exit code 2.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+from .errors import MissingExtraError, MotorbaseError, ParameterError
+
+try:
+    import typer
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        SpinnerColumn,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+    from rich.table import Table
+except ModuleNotFoundError as _exc:  # pragma: no cover - exercised only without the extra
+    raise MissingExtraError(_exc.name or "typer", "cli", "the motorbase command line") from None
+
+
+__all__ = ["app", "main", "PRIMITIVE_KINDS", "EXIT_ERROR"]
+
+EXIT_ERROR = 2
+PRIMITIVE_KINDS: dict[str, str] = {
+    # --kind name -> class name in motorbase.primitives; one line per primitive type
+    "dmp": "DMP",
+}
+
+app = typer.Typer(name="motorbase", no_args_is_help=True, add_completion=False,
+                  help="motorbase: movement primitives, a motion database, coupling and "
+                       "learning. Run 'motorbase demo' to see it work.")
+console = Console(highlight=False)
+err_console = Console(stderr=True, highlight=False)
+
+
+# ------------------------------------------------------------------ helpers
+@contextlib.contextmanager
+def _cli_errors() -> Iterator[None]:
+    """Turn motorbase and file-system errors into a red message and exit code 2."""
+    try:
+        yield
+    except MotorbaseError as exc:
+        err_console.print(f"[bold red]error:[/] {escape(str(exc))}", soft_wrap=True)
+        raise typer.Exit(EXIT_ERROR) from None
+    except OSError as exc:
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        err_console.print(f"[bold red]error:[/] {escape(exc.strerror or str(exc))}"
+                          f"{escape(where)}", soft_wrap=True)
+        raise typer.Exit(EXIT_ERROR) from None
+
+
+def _vector(text: str | None, name: str) -> list[float] | None:
+    """Parse ``"1,2.5,-3"`` into floats."""
+    if text is None:
+        return None
+    try:
+        return [float(v) for v in text.replace(" ", "").split(",") if v != ""]
+    except ValueError:
+        raise ParameterError(f"--{name} must be comma-separated numbers like 1,2.5,-3; "
+                             f"got {text!r}") from None
+
+
+def _read_demo(path: Path):
+    from .core.trajectory import Trajectory
+
+    suffix = path.suffix.lower()
+    if suffix == ".npz":
+        return Trajectory.from_npz(path)
+    if suffix == ".csv":
+        return Trajectory.from_csv(path)
+    raise ParameterError(f"{path}: unknown demonstration format {suffix or '(no suffix)'!r}; "
+                         "use .npz (Trajectory.to_npz) or .csv (time column, then positions)")
+
+
+def _parse_params(items: list[str]) -> dict[str, Any]:
+    """``["scaling=pastor", "alpha_z=30"]`` -> dict; values parsed as JSON when they can be."""
+    params: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ParameterError(f"--param expects KEY=VALUE, got {item!r}")
+        try:
+            params[key] = json.loads(value)
+        except json.JSONDecodeError:
+            params[key] = value
+    return params
+
+
+def _load_config(text: str | None) -> dict[str, Any] | None:
+    """``--config``: a JSON object, or the path of a JSON file."""
+    if text is None:
+        return None
+    if text.lstrip().startswith("{"):
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ParameterError(f"--config is not valid JSON: {exc}") from None
+    else:
+        from .core.serialization import read_json
+
+        data = read_json(text)
+    if not isinstance(data, dict):
+        raise ParameterError("--config must be a JSON object")
+    return data
+
+
+def _progress() -> Progress:
+    return Progress(SpinnerColumn(), TextColumn("[bold]{task.fields[name]}"),
+                    BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    TextColumn("{task.description}"), console=console)
+
+
+def _headline(name: str, metrics: dict[str, Any]) -> str:
+    """A few scalar metrics for the summary table (the module's HEADLINE, else the first 4)."""
+    from .scenarios import get_scenario
+
+    keys = getattr(get_scenario(name), "HEADLINE", None)
+    if not keys:
+        keys = [k for k, v in metrics.items()
+                if isinstance(v, (int, float)) and not isinstance(v, bool)][:4]
+    parts = []
+    for key in keys:
+        value = metrics.get(key)
+        parts.append(f"{key} = {value:.4g}" if isinstance(value, float) else f"{key} = {value}")
+    return "\n".join(parts)
+
+
+def _run_with_progress(progress: Progress, name: str, out: Path,
+                       config: dict[str, Any] | None, small: bool):
+    from .scenarios import get_scenario, run_scenario
+
+    get_scenario(name)                       # unknown names fail before a bar is drawn
+    task = progress.add_task("starting", name=name, total=None)
+
+    def update(done: int, total: int, what: str) -> None:
+        progress.update(task, completed=done, total=total, description=escape(what))
+
+    try:
+        return run_scenario(name, out, config=config, small=small, progress=update)
+    finally:
+        progress.update(task, description="")
+        progress.stop_task(task)
+
+
+def _summary_table(rows: list[tuple[str, str, str, str]]) -> Table:
+    table = Table(title="scenarios")
+    for column in ("scenario", "status", "time", "headline metrics"):
+        table.add_column(column)
+    for row in rows:
+        table.add_row(*row)
+    return table
+
+
+# ----------------------------------------------------------------- commands
+@app.command()
+def demo(
+    out: Annotated[Path, typer.Option("--out", "-o", help="output folder")] = Path("motorbase-out"),
+    small: Annotated[bool, typer.Option(help="small configurations (a few seconds)")] = False,
+    embed: Annotated[bool, typer.Option(help="embed figures in report.html (else link)")] = True,
+) -> None:
+    """Run every registered scenario; write OUT/NAME/metrics.json, PNGs and OUT/report.html."""
+    from .report import write_report
+    from .scenarios import scenario_names, scenario_title
+
+    results, failures, rows = [], {}, []
+    worst_exit = 0
+    with _cli_errors():
+        names = scenario_names()
+        out.mkdir(parents=True, exist_ok=True)
+        with _progress() as progress:
+            for name in names:
+                try:
+                    result = _run_with_progress(progress, name, out, None, small)
+                except MotorbaseError as exc:
+                    failures[name] = str(exc)
+                    worst_exit = max(worst_exit, EXIT_ERROR)
+                    rows.append((name, "[red]failed", "", escape(str(exc))))
+                    continue
+                except Exception as exc:
+                    progress.console.print_exception()
+                    failures[name] = f"{type(exc).__name__}: {exc}"
+                    worst_exit = max(worst_exit, 1)
+                    rows.append((name, "[red]crashed", "", escape(failures[name])))
+                    continue
+                results.append(result)
+                rows.append((name, "[green]ok", f"{result.wall_time_s:.1f} s",
+                             escape(_headline(name, result.metrics))))
+        titles = {r.name: scenario_title(r.name) for r in results}
+        report = write_report(results, out, embed=embed, failures=failures, titles=titles)
+    console.print(_summary_table(rows))
+    console.print(f"metrics and figures: [bold]{escape(str(out.resolve()))}[/]/NAME/",
+                  soft_wrap=True)
+    console.print(f"report: [bold]{escape(str(report.resolve()))}[/]", soft_wrap=True)
+    if worst_exit:
+        err_console.print(f"[bold red]{len(failures)} scenario(s) failed:[/] "
+                          f"{escape(', '.join(failures))}", soft_wrap=True)
+        raise typer.Exit(worst_exit)
+
+
+@app.command()
+def run(
+    name: Annotated[str, typer.Argument(help="scenario name (see 'motorbase scenarios')")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="output folder")] = Path("motorbase-out"),
+    config: Annotated[Optional[str],
+                      typer.Option(help="config overrides: a JSON object or a JSON file")] = None,
+    small: Annotated[bool, typer.Option(help="start from the small configuration")] = False,
+) -> None:
+    """Run one scenario; write OUT/NAME/metrics.json, run.json and its PNG figures."""
+    with _cli_errors():
+        overrides = _load_config(config)
+        with _progress() as progress:
+            result = _run_with_progress(progress, name, out, overrides, small)
+        folder = (out / name).resolve()
+        console.print(f"[green]{escape(name)}[/] done in {result.wall_time_s:.1f} s")
+        console.print(escape(_headline(name, result.metrics)))
+        console.print(f"metrics: [bold]{escape(str(folder / 'metrics.json'))}[/]", soft_wrap=True)
+        for fig_name, path in result.figures.items():
+            console.print(f"figure {escape(fig_name)}: {escape(str(Path(path).resolve()))}",
+                          soft_wrap=True)
+
+
+@app.command("scenarios")
+def list_scenarios() -> None:
+    """List the registered scenarios."""
+    from .scenarios import scenario_names, scenario_title
+
+    with _cli_errors():
+        table = Table(title="registered scenarios")
+        table.add_column("name")
+        table.add_column("what it shows")
+        for name in scenario_names():
+            table.add_row(name, escape(scenario_title(name)))
+        console.print(table)
+
+
+@app.command()
+def fit(
+    demo_file: Annotated[Path, typer.Argument(metavar="DEMO", help="demonstration .npz or .csv")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="primitive JSON to write")],
+    n_basis: Annotated[int, typer.Option(help="number of basis functions")] = 50,
+    kind: Annotated[str, typer.Option(help=f"primitive: {', '.join(PRIMITIVE_KINDS)}")] = "dmp",
+    param: Annotated[Optional[list[str]],
+                     typer.Option(help="hyper-parameter KEY=VALUE (repeatable)")] = None,
+) -> None:
+    """Fit a primitive to one demonstration and save it as versioned JSON."""
+    import numpy as np
+
+    from . import primitives
+
+    with _cli_errors():
+        if kind not in PRIMITIVE_KINDS:
+            raise ParameterError(f"unknown --kind {kind!r}; "
+                                 f"choose one of {sorted(PRIMITIVE_KINDS)}")
+        cls = getattr(primitives, PRIMITIVE_KINDS[kind])
+        traj = _read_demo(demo_file)
+        params = {"n_basis": n_basis, **_parse_params(param or [])}
+        try:
+            prim = cls(**params)
+        except TypeError as exc:
+            raise ParameterError(f"invalid parameters for {cls.__name__}: {exc}") from None
+        prim.fit(traj)
+        repro = prim.rollout()
+        output.parent.mkdir(parents=True, exist_ok=True)
+        prim.save(output)
+        msg = (f"fitted {cls.__name__} to {escape(str(demo_file))}: {traj.n_steps} samples, "
+               f"{traj.n_dims} dims, {traj.duration:.4g} s")
+        if repro.n_steps == traj.n_steps:
+            rmse = float(np.sqrt(np.mean(np.sum((repro.y - traj.y) ** 2, axis=1))))
+            msg += f"; reproduction RMSE {rmse:.3g} (units of the data)"
+        console.print(msg, soft_wrap=True)
+        console.print(f"saved: [bold]{escape(str(output))}[/]", soft_wrap=True)
+
+
+@app.command()
+def rollout(
+    primitive: Annotated[Path, typer.Argument(help="primitive JSON written by 'motorbase fit'")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="trajectory file (.csv/.npz)")],
+    goal: Annotated[Optional[str],
+                    typer.Option(help="goal, comma-separated: 1,2 (negative: --goal=-1,2)")] = None,
+    y0: Annotated[Optional[str], typer.Option(help="start position, comma-separated")] = None,
+    tau: Annotated[Optional[float], typer.Option(help="temporal scaling / duration (s)")] = None,
+    dt: Annotated[Optional[float], typer.Option(help="sampling step (s)")] = None,
+) -> None:
+    """Execute a saved primitive and write the trajectory (t, y columns) as CSV or NPZ."""
+    from .primitives import load_primitive
+
+    with _cli_errors():
+        suffix = output.suffix.lower()
+        if suffix not in (".csv", ".npz"):
+            raise ParameterError(f"{output}: write the rollout as .csv or .npz, not "
+                                 f"{suffix or '(no suffix)'!r}")
+        prim = load_primitive(primitive)
+        kwargs = {k: v for k, v in {"goal": _vector(goal, "goal"), "y0": _vector(y0, "y0"),
+                                    "tau": tau, "dt": dt}.items() if v is not None}
+        n_dims = getattr(prim, "n_dims_", None)
+        for key in ("goal", "y0"):
+            if key in kwargs and n_dims is not None and len(kwargs[key]) != n_dims:
+                raise ParameterError(f"--{key} has {len(kwargs[key])} values but the primitive "
+                                     f"in {primitive} has {n_dims} dimensions")
+        traj = prim.rollout(**kwargs)
+        output.parent.mkdir(parents=True, exist_ok=True)
+        if suffix == ".csv":
+            traj.to_csv(output)
+        else:
+            traj.to_npz(output)
+        end = ", ".join(f"{v:.6g}" for v in traj.y[-1])
+        console.print(f"rolled out {type(prim).__name__}: {traj.n_steps} samples over "
+                      f"{traj.duration:.4g} s, final position {escape('[' + end + ']')}",
+                      soft_wrap=True)
+        console.print(f"saved: [bold]{escape(str(output))}[/]", soft_wrap=True)
+
+
+def _find_benchmark() -> Path | None:
+    """``benchmarks/bench_dmp.py`` of the source checkout motorbase runs from, or of the cwd."""
+    package_root = Path(__file__).resolve().parent           # .../src/motorbase
+    for root in (package_root.parent.parent, Path.cwd()):
+        script = root / "benchmarks" / "bench_dmp.py"
+        if script.is_file():
+            return script
+    return None
+
+
+@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
+def bench(ctx: typer.Context) -> None:
+    """Run benchmarks/bench_dmp.py (source checkout); extra arguments go to it (e.g. --quick)."""
+    script = _find_benchmark()
+    if script is None:
+        how = ("benchmarks/bench_dmp.py is not here: the benchmarks ship with the source, not "
+               "the installed package. Clone the motorbase repository, then from its root: "
+               "pip install -e '.[bench]' && python benchmarks/bench_dmp.py "
+               "(see benchmarks/README.md)")
+        err_console.print(f"[bold red]error:[/] {escape(how)}", soft_wrap=True)
+        raise typer.Exit(EXIT_ERROR)
+    console.print(f"running {escape(str(script))} {escape(' '.join(ctx.args))}", soft_wrap=True)
+    code = subprocess.call([sys.executable, str(script), *ctx.args], cwd=script.parent.parent)
+    raise typer.Exit(code)
+
+
+def main() -> None:
+    """Entry point of the ``motorbase`` console script."""
+    app(prog_name="motorbase")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,24 @@
+"""Seed experiments: each scenario runs end to end and returns metrics and figures.
+
+``SCENARIOS`` maps a scenario name to the module that implements it (imported only when the
+scenario runs). Adding a scenario is one line here plus its module; the module contract is
+in :mod:`motorbase.scenarios._base`. ``motorbase run NAME`` runs one, ``motorbase demo`` all.
+"""
+
+from ._base import (
+                    ProgressCallback,
+                    ScenarioResult,
+                    get_scenario,
+                    merge_config,
+                    run_scenario,
+                    scenario_names,
+                    scenario_title,
+                    to_jsonable,
+)
+
+SCENARIOS: dict[str, str] = {
+    "lasa": "motorbase.scenarios.lasa",
+}
+
+__all__ = ["SCENARIOS", "ScenarioResult", "ProgressCallback", "run_scenario", "get_scenario",
+           "scenario_names", "scenario_title", "merge_config", "to_jsonable"]

@@ -1,0 +1,202 @@
+"""What every scenario shares: its result type, config merging, JSON output and the runner.
+
+A scenario is a module with
+
+* ``DEFAULT_CONFIG: dict`` -- the embedded defaults ``motorbase demo`` runs,
+* ``SMALL_CONFIG: dict`` -- a configuration that runs in a few seconds (tests, ``--small``),
+* ``run(config: dict | None, out_dir: Path) -> ScenarioResult`` -- it may also accept a
+  keyword ``progress`` (a :data:`ProgressCallback`), which the CLI then drives a progress
+  bar with,
+* optionally ``TITLE: str`` (one line for listings and the report).
+
+:func:`run_scenario` resolves a name in :data:`motorbase.scenarios.SCENARIOS`, runs it in
+``OUT/NAME`` and writes ``OUT/NAME/metrics.json`` (the metrics) and ``OUT/NAME/run.json``
+(the configuration used, wall time and versions) beside the scenario's PNG figures.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from ..core.serialization import write_json_atomic
+from ..errors import ParameterError
+
+__all__ = ["ScenarioResult", "ProgressCallback", "merge_config", "to_jsonable",
+           "get_scenario", "scenario_names", "scenario_title", "run_scenario"]
+
+ProgressCallback = Callable[[int, int, str], None]
+"""``progress(done, total, what)``: ``done`` of ``total`` steps finished, now doing ``what``."""
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    """What a scenario returns.
+
+    Attributes
+    ----------
+    metrics : dict
+        JSON-serialisable numbers; every key names its unit (``rmse_mm_mean``,
+        ``fit_time_ms_mean``), or the value is a count / a name.
+    figures : dict of str to Path
+        Figure name -> PNG file written by the scenario (inside its ``out_dir``).
+    name : str
+        Scenario name (filled in by :func:`run_scenario`).
+    wall_time_s : float, optional
+        Wall-clock time of ``run`` (filled in by :func:`run_scenario`).
+    """
+
+    metrics: dict[str, Any]
+    figures: dict[str, Path] = field(default_factory=dict)
+    name: str = ""
+    wall_time_s: float | None = None
+
+
+def merge_config(default: Mapping[str, Any], override: Mapping[str, Any] | None,
+                 where: str = "scenario") -> dict[str, Any]:
+    """``default`` updated by ``override``; nested dicts merge key by key.
+
+    Raises
+    ------
+    ParameterError
+        If ``override`` is not a mapping or holds keys that ``default`` does not know.
+    """
+    merged = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in default.items()}
+    if override is None:
+        return merged
+    if not isinstance(override, Mapping):
+        raise ParameterError(f"{where}: the config must be a JSON object / dict, "
+                             f"got {type(override).__name__}")
+    unknown = sorted(set(override) - set(default))
+    if unknown:
+        raise ParameterError(f"{where}: unknown config key(s) {unknown}; "
+                             f"valid keys are {sorted(default)}")
+    for key, value in override.items():
+        base = default[key]
+        if isinstance(base, Mapping) and base and isinstance(value, Mapping):
+            merged[key] = merge_config(base, value, f"{where}.{key}")
+        else:
+            merged[key] = value
+    return merged
+
+
+def to_jsonable(value: Any) -> Any:
+    """Convert numpy scalars/arrays, paths and tuples to JSON types; NaN/inf become ``None``."""
+    if isinstance(value, Mapping):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if isinstance(value, Path):
+        return str(value)
+    if value is None or isinstance(value, str):
+        return value
+    raise ParameterError(f"metric value {value!r} of type {type(value).__name__} "
+                         "is not JSON-serialisable")
+
+
+def _registry() -> dict[str, str]:
+    from . import SCENARIOS
+
+    return SCENARIOS
+
+
+def scenario_names() -> list[str]:
+    """Registered scenario names, in registry order."""
+    return list(_registry())
+
+
+def get_scenario(name: str) -> ModuleType:
+    """Import the module of a registered scenario.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name (the message lists the registered ones).
+    """
+    registry = _registry()
+    if name not in registry:
+        raise ParameterError(f"unknown scenario {name!r}; registered scenarios are "
+                             f"{', '.join(registry) or '(none)'}")
+    module = importlib.import_module(registry[name])
+    for attr in ("run", "DEFAULT_CONFIG", "SMALL_CONFIG"):
+        if not hasattr(module, attr):
+            raise ParameterError(f"scenario module {module.__name__} has no {attr}; "
+                                 "see motorbase.scenarios._base for the contract")
+    return module
+
+
+def scenario_title(name: str) -> str:
+    """The scenario's ``TITLE``, else the first line of its module docstring."""
+    module = get_scenario(name)
+    title = getattr(module, "TITLE", None)
+    if title:
+        return str(title)
+    doc = (module.__doc__ or "").strip().splitlines()
+    return doc[0] if doc else name
+
+
+def run_scenario(name: str, out_root: str | Path, config: Mapping[str, Any] | None = None,
+                 small: bool = False,
+                 progress: ProgressCallback | None = None) -> ScenarioResult:
+    """Run scenario ``name`` in ``out_root/name`` and write its ``metrics.json`` and ``run.json``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`motorbase.scenarios.SCENARIOS`.
+    out_root : path
+        Output folder; the scenario writes into ``out_root/name`` (created).
+    config : dict, optional
+        Overrides of the scenario's ``SMALL_CONFIG`` (``small=True``) or ``DEFAULT_CONFIG``.
+    small : bool
+        Start from ``SMALL_CONFIG``.
+    progress : ProgressCallback, optional
+        Passed on when the scenario's ``run`` accepts it.
+
+    Returns
+    -------
+    ScenarioResult
+        With ``name`` and ``wall_time_s`` set.
+    """
+    from .. import __version__
+
+    module = get_scenario(name)
+    base = module.SMALL_CONFIG if small else module.DEFAULT_CONFIG
+    resolved = merge_config(base, config, where=name)
+    out_dir = Path(out_root) / name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    kwargs = {}
+    if progress is not None and "progress" in inspect.signature(module.run).parameters:
+        kwargs["progress"] = progress
+    start = time.perf_counter()
+    result = module.run(resolved, out_dir, **kwargs)
+    wall = time.perf_counter() - start
+    if not isinstance(result, ScenarioResult):
+        raise ParameterError(f"scenario {name!r} returned {type(result).__name__}, "
+                             "not a ScenarioResult")
+    result = replace(result, name=name, wall_time_s=wall)
+    write_json_atomic(out_dir / "metrics.json", to_jsonable(result.metrics))
+    write_json_atomic(out_dir / "run.json", to_jsonable({
+        "scenario": name, "small": small, "config": resolved, "wall_time_s": wall,
+        "motorbase_version": __version__,
+        "figures": {k: Path(v).name for k, v in result.figures.items()},
+    }))
+    return result
