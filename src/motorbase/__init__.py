@@ -6,8 +6,9 @@ searchable database, and adapt them online. See the README for the quick start.
 
 from . import errors
 from .core import Trajectory
-from .primitives import DMP, load_primitive
+from .primitives import DMP, CartesianDMP, QuaternionDMP, load_primitive
 
 __version__ = "0.1.0"
 
-__all__ = ["Trajectory", "DMP", "load_primitive", "errors", "__version__"]
+__all__ = ["Trajectory", "DMP", "QuaternionDMP", "CartesianDMP", "load_primitive", "errors",
+           "__version__"]

@@ -52,9 +52,14 @@ def _as_term(value: Any, n_dims: int, name: str) -> np.ndarray | None:
 
 
 def resolve_coupling(
-    coupling: Any, t: float, phase: float, y: np.ndarray, yd: np.ndarray
+    coupling: Any, t: float, phase: float, y: np.ndarray, yd: np.ndarray,
+    n_dims: int | None = None,
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """Evaluate ``coupling`` (see module docstring) to ``(c_v, c_a)``."""
+    """Evaluate ``coupling`` (see module docstring) to ``(c_v, c_a)``.
+
+    ``n_dims`` is the width of the coupling terms (default ``y.shape[-1]``; e.g. 3 for a
+    quaternion state of width 4).
+    """
     if coupling is None:
         return None, None
     if callable(coupling):
@@ -68,5 +73,5 @@ def resolve_coupling(
             "a coupling must be None, a pair (c_v, c_a) or a CouplingTerm returning one; "
             f"got {type(result).__name__}"
         ) from None
-    n = y.shape[-1]
+    n = y.shape[-1] if n_dims is None else int(n_dims)
     return _as_term(c_v, n, "c_v"), _as_term(c_a, n, "c_a")

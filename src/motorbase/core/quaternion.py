@@ -34,23 +34,24 @@ from numpy.typing import ArrayLike
 from ..errors import ParameterError
 
 __all__ = [
-    "quat_multiply",
-    "quat_conjugate",
-    "quat_exp",
-    "quat_log",
-    "quat_from_rotvec",
-    "rotvec_from_quat",
-    "quat_error",
-    "canonicalize",
-    "make_continuous",
-    "slerp",
-    "rotation_angle",
     "angular_velocity",
-    "right_jacobian_inv",
-    "cross",
     "as_unit_quaternions",
-    "to_rotation",
+    "canonicalize",
+    "cross",
     "from_rotation",
+    "make_continuous",
+    "quat_conjugate",
+    "quat_error",
+    "quat_exp",
+    "quat_from_rotvec",
+    "quat_log",
+    "quat_multiply",
+    "right_jacobian_inv",
+    "rotation_angle",
+    "rotvec_from_quat",
+    "sampled_angular_velocity",
+    "slerp",
+    "to_rotation",
 ]
 
 
@@ -188,13 +189,47 @@ def angular_velocity(q: ArrayLike, qd: ArrayLike) -> np.ndarray:
     return 2.0 * quat_multiply(qd, quat_conjugate(q))[..., 1:]
 
 
-def right_jacobian_inv(r: ArrayLike, v: ArrayLike) -> np.ndarray:
+def sampled_angular_velocity(t: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """World-frame angular velocity (rad/s) of sampled orientations by local-chart differences.
+
+    The non-uniform stencil of ``numpy.gradient(edge_order=2)`` applied in the chart of each
+    sample, where the sample itself is 0: ``omega_j = a_j 2 log(q_{j-1} q_j^*) + c_j 2 log(q_{j+1}
+    q_j^*)``, three-point one-sided formulas at the ends (second order). About a fixed axis this
+    is ``numpy.gradient`` of the angle times the axis.
+
+    Parameters
+    ----------
+    t : ndarray, shape (T,)
+        Strictly increasing times (s), ``T >= 3``.
+    q : ndarray, shape (T, 4)
+        Unit quaternions, sign-continuous.
+
+    Returns
+    -------
+    ndarray, shape (T, 3)
+    """
+    dx = np.diff(t)
+    omega = np.empty((t.size, 3))
+    d1, d2 = dx[:-1, None], dx[1:, None]
+    omega[1:-1] = (-d2 / (d1 * (d1 + d2)) * quat_error(q[:-2], q[1:-1])
+                   + d1 / (d2 * (d1 + d2)) * quat_error(q[2:], q[1:-1]))
+    d1, d2 = dx[0], dx[1]
+    omega[0] = ((d1 + d2) / (d1 * d2) * quat_error(q[1], q[0])
+                - d1 / (d2 * (d1 + d2)) * quat_error(q[2], q[0]))
+    d1, d2 = dx[-2], dx[-1]
+    omega[-1] = (d2 / (d1 * (d1 + d2)) * quat_error(q[-3], q[-1])
+                 - (d1 + d2) / (d1 * d2) * quat_error(q[-2], q[-1]))
+    return omega
+
+
+def right_jacobian_inv(r: ArrayLike, v: ArrayLike, minus_identity: bool = False) -> np.ndarray:
     """``J_r(r)^-1 v`` for the SO(3) rotation vector ``r`` (..., 3), applied to ``v`` (..., 3).
 
     ``J_r^-1(r) = I + 1/2 [r]x + (1/a^2 - (1 + cos a)/(2 a sin a)) [r]x^2``, ``a = |r|``, so that
-    ``log(Exp(r) Exp(d)) = r + J_r^-1(r) d + O(|d|^2)`` (e.g. Chirikjian 2011, vol. 2, eq. 10.86;
-    Sola et al. 2018, arXiv:1812.01537, eq. 144). The coefficient is evaluated by its series
-    ``1/12 + a^2/720`` for small ``a``; valid for ``a < 2 pi``.
+    ``log(Exp(r) Exp(d)) = r + J_r^-1(r) d + O(|d|^2)`` (Sola, Deray, Atchuthan 2018,
+    arXiv:1812.01537, eqs. 143-144). The coefficient is evaluated by its series
+    ``1/12 + a^2/720`` for small ``a``; valid for ``a < 2 pi``. With ``minus_identity=True``
+    return ``(J_r^-1(r) - I) v`` without the cancellation of subtracting ``v`` afterwards.
     """
     r = np.asarray(r, dtype=float)
     v = np.asarray(v, dtype=float)
@@ -206,7 +241,8 @@ def right_jacobian_inv(r: ArrayLike, v: ArrayLike) -> np.ndarray:
     coef = np.where(small, 1.0 / 12.0 + a2 / 720.0,
                     1.0 / a_safe**2 - 0.5 / (a_safe * np.tan(0.5 * a_safe)))
     rv = cross(r, v)
-    return v + 0.5 * rv + coef * cross(r, rv)
+    correction = 0.5 * rv + coef * cross(r, rv)
+    return correction if minus_identity else v + correction
 
 
 def as_unit_quaternions(value: ArrayLike, name: str = "q", tol: float = 1e-3,

@@ -260,7 +260,7 @@ class DMP(Primitive):
             coef = self._fit_positions(t, tau, dt, y, y0, yd0, goal)
         else:
             coef = self._fit_forcing(traj, t, tau, y0, goal)
-        self.weights_ = coef / scale
+        self.weights_ = np.ascontiguousarray(coef / scale)  # C order: same matmul path as loaded
         self.y0_, self.yd0_, self.goal_ = y0, yd0, goal
         self.tau_, self.dt_ = float(tau), dt
         return self
