@@ -3,10 +3,15 @@
 from ._base import Primitive, load_primitive
 from ._runner import Runner
 from .cartesian_dmp import CartesianDMP, CartesianDMPRunner
+from ._joining import JoinedModifiedDMP, fit_segments
+from ._moving_target import ModifiedDMPRunner
 from .dmp import DMP, DMPRunner, FIT_METHODS, PRESETS, SCALINGS
+from .modified_dmp import MODIFIED_FIT_METHODS, MODIFIED_SCALINGS, TARGET_SHAPES, ModifiedDMP
 from .quaternion_dmp import (QUATERNION_FIT_METHODS, QUATERNION_PRESETS, QUATERNION_SCALINGS,
                              QuaternionDMP, QuaternionDMPRunner)
 
 __all__ = ["Primitive", "load_primitive", "Runner", "DMP", "DMPRunner", "FIT_METHODS",
            "PRESETS", "SCALINGS", "QuaternionDMP", "QuaternionDMPRunner", "QUATERNION_FIT_METHODS",
-           "QUATERNION_PRESETS", "QUATERNION_SCALINGS", "CartesianDMP", "CartesianDMPRunner"]
+           "QUATERNION_PRESETS", "QUATERNION_SCALINGS", "CartesianDMP", "CartesianDMPRunner",
+           "ModifiedDMP", "ModifiedDMPRunner", "JoinedModifiedDMP", "fit_segments", "TARGET_SHAPES",
+           "MODIFIED_SCALINGS", "MODIFIED_FIT_METHODS"]
