@@ -6,11 +6,12 @@ searchable database, and adapt them online. See the README for the quick start.
 
 from . import errors
 from .core import Trajectory
-from .primitives import (DMP, CartesianDMP, JoinedModifiedDMP, ModifiedDMP, QuaternionDMP,
-                         load_primitive)
+from .primitives import (DMP, CartesianDMP, JoinedModifiedDMP, ModifiedDMP, PeriodicCartesianDMP,
+                         QuaternionDMP, RhythmicDMP, TransientRhythmicDMP, load_primitive)
 
 __version__ = "0.1.0"
 
 __all__ = ["Trajectory", "DMP", "ModifiedDMP", "JoinedModifiedDMP", "QuaternionDMP", "CartesianDMP",
+           "RhythmicDMP", "TransientRhythmicDMP", "PeriodicCartesianDMP",
            "load_primitive", "errors",
            "__version__"]

@@ -1,9 +1,11 @@
 """Core building blocks: trajectories, phase systems, bases, exact LTI integration."""
 
 from .basis import WIDTH_RULES, GaussianBasis, widths_from_centers
-from .lti import HOLDS, SpringDamperDiscretization
+from .limit_cycle import RADIAL_LAWS, SETTLING_FACTOR, LimitCycle
+from .lti import HOLDS, SpringDamperDiscretization, discretize
 from .phase import ExponentialPhase, LinearPhase, SigmoidGate
 from .trajectory import Trajectory
+from .vonmises import DEFAULT_WIDTH_FACTOR, VonMisesBasis
 
 __all__ = [
     "Trajectory",
@@ -15,4 +17,10 @@ __all__ = [
     "widths_from_centers",
     "SpringDamperDiscretization",
     "HOLDS",
+    "discretize",
+    "VonMisesBasis",
+    "DEFAULT_WIDTH_FACTOR",
+    "LimitCycle",
+    "RADIAL_LAWS",
+    "SETTLING_FACTOR",
 ]

@@ -18,6 +18,7 @@ from ._base import (
 
 SCENARIOS: dict[str, str] = {
     "lasa": "motorbase.scenarios.lasa",
+    "periodic": "motorbase.scenarios.periodic",
 }
 
 __all__ = ["SCENARIOS", "ScenarioResult", "ProgressCallback", "run_scenario", "get_scenario",

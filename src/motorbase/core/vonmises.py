@@ -1,0 +1,104 @@
+"""Periodic (von Mises) basis functions over an angle, for rhythmic forcing terms.
+
+``psi_i(phi) = exp(h_i (cos(phi - c_i) - 1))`` (Ijspeert et al. 2013, Neural Computation
+25(2), eq. 2.8), and the normalised form ``phi_i = psi_i / sum_j psi_j`` used by the rhythmic
+DMP's forcing term ``f = r sum_i phi_i w_i``. The kernels are 2 pi-periodic, so the phase need
+never be wrapped. Normalisation is done in log space, so it never divides by an underflowed 0.
+
+Default layout (spec section 1.2): ``c_i = 2 pi (i - 1) / N`` and ``h_i = 2.5 N``
+(the width factor 2.5 is a recollection of Ijspeert 2013 / the JSI papers -- configurable).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import ParameterError
+
+__all__ = ["VonMisesBasis", "DEFAULT_WIDTH_FACTOR"]
+
+#: ``h_i = DEFAULT_WIDTH_FACTOR * N`` (spec section 1.2, [MEM -- verify]).
+DEFAULT_WIDTH_FACTOR = 2.5
+
+
+@dataclass(frozen=True)
+class VonMisesBasis:
+    """Von Mises kernels ``psi_i(phi) = exp(h_i (cos(phi - c_i) - 1))`` over an angle (rad).
+
+    Parameters
+    ----------
+    centers : array-like, shape (N,)
+        Kernel centres ``c_i`` (rad).
+    widths : array-like, shape (N,)
+        Concentrations ``h_i`` (> 0, dimensionless); ``1/sqrt(h_i)`` is roughly the kernel's
+        angular standard deviation.
+
+    See Also
+    --------
+    motorbase.core.basis.GaussianBasis : the non-periodic counterpart for discrete DMPs.
+    """
+
+    centers: np.ndarray
+    widths: np.ndarray = field(repr=False)
+
+    def __post_init__(self) -> None:
+        c = np.array(self.centers, dtype=float)
+        h = np.array(self.widths, dtype=float)
+        if c.ndim != 1 or c.shape != h.shape or c.size == 0:
+            raise ParameterError(f"centers {c.shape} and widths {h.shape} must be equal 1-D shapes")
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(h)) and np.all(h > 0)):
+            raise ParameterError("von Mises centres must be finite and widths finite and positive")
+        c.setflags(write=False)
+        h.setflags(write=False)
+        object.__setattr__(self, "centers", c)
+        object.__setattr__(self, "widths", h)
+
+    @classmethod
+    def uniform(cls, n_basis: int, width_factor: float = DEFAULT_WIDTH_FACTOR) -> "VonMisesBasis":
+        """``N`` kernels with ``c_i = 2 pi (i-1)/N`` and ``h_i = width_factor * N``."""
+        if isinstance(n_basis, bool) or not isinstance(n_basis, (int, np.integer)) or n_basis < 1:
+            raise ParameterError(f"n_basis must be an integer >= 1, got {n_basis!r}")
+        width_factor = float(width_factor)
+        if not np.isfinite(width_factor) or width_factor <= 0:
+            raise ParameterError(f"width_factor must be positive and finite, got {width_factor!r}")
+        centers = 2.0 * np.pi * np.arange(n_basis) / n_basis
+        return cls(centers, np.full(n_basis, width_factor * n_basis))
+
+    @property
+    def n_basis(self) -> int:
+        """Number of kernels N."""
+        return int(self.centers.size)
+
+    def _log_activations(self, phi: np.ndarray) -> np.ndarray:
+        return self.widths * (np.cos(phi[..., None] - self.centers) - 1.0)
+
+    def activations(self, phi: ArrayLike) -> np.ndarray:
+        """Unnormalised ``psi_i(phi)`` in (0, 1], shape ``phi.shape + (N,)``."""
+        return np.exp(self._log_activations(np.asarray(phi, dtype=float)))
+
+    def normalized(self, phi: ArrayLike) -> np.ndarray:
+        """``phi_i = psi_i / sum_j psi_j``, shape ``phi.shape + (N,)``; rows sum to 1."""
+        log_a = self._log_activations(np.asarray(phi, dtype=float))
+        log_a -= log_a.max(axis=-1, keepdims=True)
+        a = np.exp(log_a)
+        return a / a.sum(axis=-1, keepdims=True)
+
+    def normalized_with_slope(self, phi: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Normalised kernels and their derivative with respect to the angle.
+
+        ``d phi_i / d phi = phi_i (g_i - sum_j phi_j g_j)`` with ``g_i = -h_i sin(phi - c_i)``
+        (the derivative of ``log psi_i``).
+
+        Returns
+        -------
+        values, slope : ndarray, each shape ``phi.shape + (N,)``
+            ``slope`` in 1/rad.
+        """
+        phi = np.asarray(phi, dtype=float)
+        values = self.normalized(phi)
+        g = -self.widths * np.sin(phi[..., None] - self.centers)
+        slope = values * (g - np.sum(values * g, axis=-1, keepdims=True))
+        return values, slope
