@@ -39,7 +39,7 @@ from scipy.signal import lfilter
 
 from ..errors import ParameterError
 
-__all__ = ["SpringDamperDiscretization", "HOLDS", "discretize"]
+__all__ = ["SpringDamperDiscretization", "HOLDS", "discretize", "van_loan_chain"]
 
 HOLDS = ("cubic", "linear")
 
@@ -51,7 +51,7 @@ def _check_positive(value: float, name: str) -> float:
     return value
 
 
-def _van_loan_chain(a_h: np.ndarray, b_h: np.ndarray, order: int) -> list[np.ndarray]:
+def van_loan_chain(a_h: np.ndarray, b_h: np.ndarray, order: int) -> list[np.ndarray]:
     """Return ``[Ad, G_0 .. G_order]`` with ``G_j = int_0^1 e^{A h (1-s)} b h s^j / j! ds``.
 
     Time is in units of the step (``s = t/h``), so every block is O(1) and the matrix
@@ -108,7 +108,7 @@ class SpringDamperDiscretization:
         a_h = np.array([[0.0, 1.0], [-self.alpha * self.beta, -self.alpha]]) * (h / self.tau)
         b_acc = np.array([0.0, 1.0]) * (h / self.tau)
         b_vel = np.array([1.0, 0.0]) * (h / self.tau)
-        ad, c0, c1, c2, c3 = _van_loan_chain(a_h, b_acc, 3)
+        ad, c0, c1, c2, c3 = van_loan_chain(a_h, b_acc, 3)
         if self.hold == "cubic":
             g0 = c0 - 6.0 * c2 + 12.0 * c3
             g1 = 6.0 * c2 - 12.0 * c3
@@ -117,7 +117,7 @@ class SpringDamperDiscretization:
         else:
             g0, g1 = c0 - c1, c1
             h0 = h1 = np.zeros(2)
-        vel = _van_loan_chain(a_h, b_vel, 0)[1]
+        vel = van_loan_chain(a_h, b_vel, 0)[1]
         for name, value in (("Ad", ad), ("g0", g0), ("g1", g1), ("h0", h0), ("h1", h1),
                             ("acc_zoh", c0), ("vel_zoh", vel)):
             value = np.array(value)

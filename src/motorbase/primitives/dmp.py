@@ -217,6 +217,30 @@ class DMP(Primitive):
             du = du - k * (goal - y0) * xd[:, None]
         return u, du, x
 
+    def inputs(self, t: ArrayLike, tau: float | None = None, y0: ArrayLike | None = None,
+               goal: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The known input of the transformation system and its time derivative.
+
+        ``u(t) = alpha_z beta_z g + s x(t) sum_i phi_i(x(t)) w_i`` (plus Pastor's
+        ``-K (g - y0) x`` with ``scaling="pastor"``), in units of ``tau dz/dt``.
+
+        Parameters
+        ----------
+        t : array-like, shape (T,)
+            Times since the start (s).
+        tau, y0, goal : optional
+            Temporal scaling (s), start and goal, shape (D,); default: the demonstration's.
+
+        Returns
+        -------
+        u, du : ndarray, shape (T, D)
+            Input and ``du/dt`` (per second).
+        """
+        y0, _, goal, tau, _ = self._defaults(y0, None, goal, tau, None)
+        t = np.asarray(t, dtype=float)
+        u, du, _ = self._input(t, tau, y0, goal, self.weights_)
+        return u, du
+
     # ------------------------------------------------------------------- fit
     def fit(self, traj: Trajectory) -> "DMP":
         """Learn weights, start state, goal and duration from one demonstration.

@@ -19,6 +19,7 @@ from ._base import (
 SCENARIOS: dict[str, str] = {
     "lasa": "motorbase.scenarios.lasa",
     "periodic": "motorbase.scenarios.periodic",
+    "coupled_agents": "motorbase.scenarios.coupled_agents",
 }
 
 __all__ = ["SCENARIOS", "ScenarioResult", "ProgressCallback", "run_scenario", "get_scenario",

@@ -1,0 +1,632 @@
+"""Two spring-coupled point-mass agents, each driven by its own (modified) DMP plan.
+
+Model (seed report D2.2.1 sec. 2.5, eqs. 2.1-2.5; Kulvicius et al. 2013, RAS 61(12)). Agents
+``a = 1, 2`` with position ``y_a`` (m, 2-D or 3-D), velocity ``z_a = dy_a/dt`` and mass ``m``::
+
+    m dz_a/dt = F^S_a + F^D_a,        dy_a/dt = z_a                              (2.1, 2.4, 2.5)
+    F^S_1 = -k (y_1 - (y_2 + d (y_1 - y_2)/|y_1 - y_2|)) = -F^S_2                  (2.2)
+    F^D_a = m (alpha (beta (r_a - y_a) - z_a) + f_a + u^A_a + u^I_a)                (2.3)
+
+``r_a(t)`` is the agent's moving target and ``f_a(t)`` its forcing (an :class:`AgentPlan`),
+``u^A_a(y_a)`` obstacle avoidance (:class:`~motorbase.agents.PotentialField`), and
+``u^I_a = rho_a F^S_a / m + c_a`` the learned interaction term (a gain on the felt force and/or a
+feed-forward acceleration, :mod:`motorbase.agents.interaction`), held constant over each step. The velocities are physical (no tau in this form); a
+modified DMP ``tau dz/dt = a_z (b_z (r - y) - z) + f`` maps to it with ``alpha = a_z/tau``,
+``beta = b_z/tau`` and ``f_phys = f / tau^2``.
+
+Integration
+-----------
+Split ``dx/dt = A x + b (u(t) + N(y))`` with the linear DMP part ``A = [[0, 1], [-alpha beta,
+-alpha]]`` and known input ``u = alpha beta r + f``, and the coupling
+``N = (1 + rho) F^S/m + c + u^A`` (nonlinear in ``y`` through the unit vector of eq. 2.2).
+
+* The linear part with its known input is integrated **exactly**, by the same cubic-hold
+  discretisation as every DMP (:mod:`motorbase.core.lti`); half steps use the cubic Hermite
+  interpolant's mid-step value and slope, so they integrate the very same input.
+* ``N`` enters by the exponential Runge-Kutta scheme ETDRK4 (Cox & Matthews 2002, J. Comput.
+  Phys. 176, eqs. 26-29), whose weights ``h phi_j(A h) b`` come from the Van Loan matrix
+  exponential. Local error O(h^5), global O(h^4) (measured order 3.9-4.0); against
+  ``solve_ivp`` (DOP853, rtol 1e-12) the position error at 1 kHz is 2e-12 to 7e-12 m for a
+  1.2 s movement with k = 100 N/m (1e-11 m with finite-difference plan rates;
+  tests/test_spring_pair.py, benchmarks/bench_agents.py).
+* With ``k = 0`` and no ``u^A``/``u^I``, ``N = 0`` and each step *is* the exact DMP recurrence:
+  the pair reproduces two independent DMP rollouts to rounding error.
+
+Everything is vectorised over a batch of ``B`` pairs; only time steps are looped.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..core.lti import discretize, van_loan_chain
+from ..errors import ParameterError, TrajectoryError
+from ..primitives._base import as_positive
+
+__all__ = ["AgentPlan", "ForceField", "InteractionTerm", "PairRollout", "SpringPair", "plan_gains"]
+
+_COINCIDENT = 1e-12
+
+
+class ForceField(Protocol):
+    """Position-dependent acceleration ``u^A(y)``, e.g. :class:`~motorbase.agents.PotentialField`."""
+
+    def force(self, y: np.ndarray) -> np.ndarray:
+        """Acceleration (m/s^2), shape of ``y`` (``(..., n)``)."""
+        ...
+
+
+class InteractionTerm(Protocol):
+    """Interaction term ``u^I_a = rho_a F^S_a / m + c_a``, held over each step; may learn in-trial."""
+
+    def coefficients(self, k: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """``(rho, c)`` over step ``k``, each broadcastable to ``(B, 2, n)`` or ``None``."""
+        ...
+
+    def observe(self, k: int, y: np.ndarray, spring: np.ndarray) -> None:
+        """Called after step ``k`` with ``y`` (B, 2, n) and spring force on agent 1 (B, n) at t_{k+1}."""
+        ...
+
+
+def _check_plan_array(a: np.ndarray, name: str) -> np.ndarray:
+    if a.ndim not in (2, 3) or a.shape[-2] < 2 or a.shape[-1] not in (2, 3):
+        raise ParameterError(f"AgentPlan.{name} must have shape (T, n) or (B, T, n) with T >= 2 and "
+                             f"n in (2, 3), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(f"AgentPlan.{name} contains non-finite values")
+    return a
+
+
+@dataclass(frozen=True)
+class AgentPlan:
+    """An agent's plan on the uniform grid ``t_k = k dt``: moving target and forcing.
+
+    Parameters
+    ----------
+    r : ndarray, shape (T, n) or (B, T, n)
+        Moving target ``r(t)`` (m).
+    f : ndarray, same shape
+        Forcing ``f(t)`` (m/s^2), physical units (see the module docstring for DMP units).
+    dt : float
+        Grid step (s).
+    r_rate, f_rate : ndarray, same shape, optional
+        Time derivatives (for the cubic input hold); default ``numpy.gradient`` with
+        ``edge_order=2`` (exact for quadratic signals).
+    """
+
+    r: np.ndarray
+    f: np.ndarray
+    dt: float
+    r_rate: np.ndarray | None = None
+    f_rate: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        as_positive(self.dt, "AgentPlan.dt")
+        r = _check_plan_array(np.asarray(self.r, dtype=float), "r")
+        f = _check_plan_array(np.asarray(self.f, dtype=float), "f")
+        if f.shape != r.shape:
+            raise ParameterError(f"AgentPlan.f has shape {f.shape} but r has {r.shape}")
+        fields = {"r": r, "f": f}
+        for name, base in (("r_rate", r), ("f_rate", f)):
+            value = getattr(self, name)
+            rate = (np.gradient(base, self.dt, axis=-2, edge_order=2) if value is None
+                    else _check_plan_array(np.asarray(value, dtype=float), name))
+            if rate.shape != r.shape:
+                raise ParameterError(f"AgentPlan.{name} has shape {rate.shape}, expected {r.shape}")
+            fields[name] = rate
+        for name, value in fields.items():
+            value = np.array(value, dtype=float)
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+    @classmethod
+    def from_function(cls, sample: Callable[[np.ndarray], tuple], n_steps: int,
+                      dt: float) -> AgentPlan:
+        """Plan from ``sample(t) -> (r, f)`` or ``(r, f, r_rate, f_rate)`` on ``t = dt * arange(n_steps)``.
+
+        This is how a fitted modified DMP becomes a plan (it samples its moving target and
+        gated forcing in physical units on the simulation grid).
+        """
+        t = as_positive(dt, "dt") * np.arange(int(n_steps))
+        out = tuple(sample(t))
+        if len(out) not in (2, 4):
+            raise ParameterError(f"sample(t) must return (r, f) or (r, f, r_rate, f_rate), got "
+                                 f"{len(out)} arrays")
+        return cls(*out[:2], dt, *out[2:])
+
+    @classmethod
+    def constant(cls, goal: ArrayLike, n_steps: int, dt: float) -> AgentPlan:
+        """Fixed target ``r = goal`` and no forcing (the end-of-movement system)."""
+        g = np.asarray(goal, dtype=float)
+        r = np.broadcast_to(g[..., None, :], g.shape[:-1] + (int(n_steps), g.shape[-1]))
+        return cls(r, np.zeros_like(r), dt, np.zeros_like(r), np.zeros_like(r))
+
+    @classmethod
+    def from_dmp(cls, dmp: Any, n_steps: int, y0: ArrayLike | None = None,
+                 goal: ArrayLike | None = None, tau: float | None = None,
+                 dt: float | None = None) -> AgentPlan:
+        """Exact plan of a fitted :class:`~motorbase.primitives.DMP` (``r = g``, ``f = s x sum phi w``).
+
+        Simulate it with ``alpha = dmp.alpha_z / tau`` and ``beta = dmp.beta / tau``
+        (:func:`plan_gains`).
+        """
+        y0, _, goal, tau, dt = dmp._defaults(y0, None, goal, tau, dt)
+        t = dt * np.arange(int(n_steps))
+        u, du = dmp.inputs(t, tau=tau, y0=y0, goal=goal)
+        stiff = dmp.alpha_z * dmp.beta
+        r = np.broadcast_to(goal, u.shape)
+        return cls(r, (u - stiff * goal) / tau**2, dt, np.zeros_like(u), du / tau**2)
+
+    @classmethod
+    def from_modified_dmp(cls, dmp: Any, n_steps: int, y0: ArrayLike | None = None,
+                          goal: ArrayLike | None = None, tau: float | None = None,
+                          dt: float | None = None) -> AgentPlan:
+        """Exact plan of a fitted :class:`~motorbase.primitives.modified_dmp.ModifiedDMP`.
+
+        Samples its moving target ``r(t) = y0 + (g - y0) rho(t/tau)`` and gated forcing on
+        ``t = dt * arange(n_steps)`` and converts them to physical units: ``f = sigma v f(s) /
+        tau^2``. Simulate with ``alpha = dmp.alpha_z / tau`` and ``beta = dmp.beta / tau``
+        (see :func:`plan_gains`); then ``k = 0`` reproduces ``dmp.rollout`` to rounding error.
+        """
+        dmp._check_fitted()
+        tau = dmp.tau_ if tau is None else as_positive(tau, "tau")
+        dt = dmp.dt_ if dt is None else as_positive(dt, "dt")
+        y0 = dmp.y0_ if y0 is None else np.asarray(y0, dtype=float)
+        goal = dmp.goal_ if goal is None else np.asarray(goal, dtype=float)
+        t = dt * np.arange(int(n_steps))
+        u, du = dmp.inputs(t, tau, y0, goal, dmp.forcing_scale(y0, goal))
+        rho, drho = dmp.target_system.profile(t, tau)
+        r = y0 + (goal - y0) * rho[:, None]
+        r_rate = (goal - y0) * drho[:, None]
+        stiff = dmp.alpha_z * dmp.beta
+        return cls(r, (u - stiff * r) / tau**2, dt, r_rate, (du - stiff * r_rate) / tau**2)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of grid points T."""
+        return int(self.r.shape[-2])
+
+    @property
+    def n_dims(self) -> int:
+        """Spatial dimension n (2 or 3)."""
+        return int(self.r.shape[-1])
+
+    def inputs(self, alpha: float, beta: float) -> tuple[np.ndarray, np.ndarray]:
+        """Known input ``u = alpha beta r + f`` (m/s^2) and ``du/dt``, time axis first: (T, [B,] n)."""
+        u = alpha * beta * self.r + self.f
+        du = alpha * beta * self.r_rate + self.f_rate
+        return np.moveaxis(u, -2, 0), np.moveaxis(du, -2, 0)
+
+
+@dataclass(frozen=True)
+class PairRollout:
+    """Result of :meth:`SpringPair.simulate`; leading ``B`` axis only for batched input.
+
+    Attributes
+    ----------
+    t : ndarray, shape (T,)
+        Time (s).
+    y, yd : ndarray, shape ([B,] T, 2, n)
+        Positions (m) and velocities (m/s) of agents 1 and 2.
+    spring : ndarray, shape ([B,] T, n)
+        Spring force on agent 1, ``F^S_1`` (N); agent 2 feels ``-spring``.
+    avoidance, interaction : ndarray, shape ([B,] T, 2, n)
+        ``u^A`` and ``u^I`` (m/s^2) at the grid points (zeros when absent).
+    rest_length : ndarray, shape ([B,])
+        Rest length ``d`` used (m).
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    yd: np.ndarray
+    spring: np.ndarray
+    avoidance: np.ndarray
+    interaction: np.ndarray
+    rest_length: np.ndarray
+
+    @property
+    def separation(self) -> np.ndarray:
+        """``|y_1 - y_2|`` (m), shape ([B,] T)."""
+        return np.linalg.norm(self.y[..., 0, :] - self.y[..., 1, :], axis=-1)
+
+    @property
+    def deformation(self) -> np.ndarray:
+        """Spring deformation ``|y_1 - y_2| - d`` (m), shape ([B,] T)."""
+        return self.separation - np.asarray(self.rest_length)[..., None]
+
+
+def _schedule(value: ArrayLike | None, name: str, n_steps: int, n_dims: int):
+    """A fixed (2, n), (T, 2, n) or (B, T, 2, n) array as a function of the step index."""
+    if value is None:
+        return lambda k: None
+    arr = np.asarray(value, dtype=float)
+    ok = (arr.ndim in (0, 2, 3, 4) and (arr.ndim == 0 or arr.shape[-2:] == (2, n_dims))
+          and (arr.ndim < 3 or arr.shape[-3] == n_steps) and np.all(np.isfinite(arr)))
+    if not ok:
+        raise ParameterError(f"{name} must be finite with shape (2, {n_dims}), ({n_steps}, 2, "
+                             f"{n_dims}) or (B, {n_steps}, 2, {n_dims}); got {arr.shape}")
+    if arr.ndim < 3:
+        return lambda k: arr
+    timed = np.moveaxis(arr, -3, 0)
+    return lambda k: timed[k]
+
+
+class _FixedTerm:
+    """``u^I = rho F^S/m + c`` from fixed arrays (no learning during the trial)."""
+
+    def __init__(self, rho, offset, n_steps: int, n_dims: int) -> None:
+        self._rho = _schedule(rho, "rho", n_steps, n_dims)
+        self._offset = _schedule(offset, "feedforward", n_steps, n_dims)
+
+    def coefficients(self, k: int):
+        return self._rho(k), self._offset(k)
+
+    def observe(self, k: int, y: np.ndarray, spring: np.ndarray) -> None:
+        return None
+
+
+def plan_gains(dmp: Any, tau: float | None = None) -> tuple[float, float]:
+    """Physical ``(alpha, beta)`` (1/s) of a DMP's ``tau dz/dt = alpha_z (beta_z (g - y) - z)``.
+
+    ``alpha = alpha_z / tau``, ``beta = beta_z / tau``; ``tau`` defaults to the demonstration's.
+    """
+    tau = dmp.tau_ if tau is None else as_positive(tau, "tau")
+    return dmp.alpha_z / tau, dmp.beta / tau
+
+
+class SpringPair:
+    """Two agents coupled by a spring (seed eqs. 2.1-2.5), integrated by exact-linear ETDRK4.
+
+    Parameters
+    ----------
+    k : float or array-like, shape (B,), default 100
+        Spring stiffness (N/m), ``k >= 0``.
+    d : float, array-like (B,) or None, default None
+        Rest length (m), ``d >= 0``; ``None`` takes each pair's initial separation.
+    m : float, default 1
+        Mass of each agent (kg), ``> 0``.
+    alpha, beta : float, default 25 and alpha/4
+        DMP gains (1/s); ``beta = alpha/4`` is critical damping of each agent alone.
+    dt : float, default 1e-3
+        Integration step (s); plans must be sampled with the same step.
+
+    Raises
+    ------
+    ParameterError
+        For negative ``k`` or ``d``, non-positive ``m``, ``alpha``, ``beta`` or ``dt``.
+    """
+
+    def __init__(self, k: ArrayLike = 100.0, d: ArrayLike | None = None, m: float = 1.0,
+                 alpha: float = 25.0, beta: float | None = None, dt: float = 1e-3) -> None:
+        self.k = _nonnegative(k, "k")
+        self.d = None if d is None else _nonnegative(d, "d")
+        self.m = as_positive(m, "m")
+        self.alpha = as_positive(alpha, "alpha")
+        self.beta = self.alpha / 4.0 if beta is None else as_positive(beta, "beta")
+        self.dt = as_positive(dt, "dt")
+        self._weights = _etd_weights(self.alpha, self.beta, self.dt)
+
+    def __repr__(self) -> str:
+        return (f"SpringPair(k={self.k!r}, d={self.d!r}, m={self.m}, alpha={self.alpha}, "
+                f"beta={self.beta}, dt={self.dt})")
+
+    # ------------------------------------------------------------------ forces
+    def spring_force(self, y: np.ndarray, d: ArrayLike | None = None) -> np.ndarray:
+        """Spring force on agent 1, eq. 2.2: ``-k (|D| - d) D/|D|``, ``D = y_1 - y_2``.
+
+        Parameters
+        ----------
+        y : ndarray, shape (B, 2, n)
+            Positions (m).
+        d : float or ndarray (B,), optional
+            Rest length (m); default ``self.d``.
+
+        Returns
+        -------
+        ndarray, shape (B, n)
+            Force (N). Raises ``TrajectoryError`` where the agents coincide and ``k d > 0``.
+        """
+        y = np.asarray(y, dtype=float)
+        bsz = y.shape[0]
+        d = np.zeros(1) if d is None and self.d is None else (self.d if d is None else d)
+        k = np.broadcast_to(np.asarray(self.k, dtype=float), (bsz,))
+        return _SpringLaw(k, np.broadcast_to(np.asarray(d, dtype=float), (bsz,)), self.dt)(y, 0.0)
+
+    # -------------------------------------------------------------- simulation
+    def simulate(self, plans: Sequence[AgentPlan], y0: ArrayLike | None = None,
+                 yd0: ArrayLike | None = None,
+                 avoidance: Sequence[ForceField | None] | None = None,
+                 rho: ArrayLike | None = None, feedforward: ArrayLike | None = None,
+                 interaction: InteractionTerm | None = None) -> PairRollout:
+        """Simulate ``B`` pairs over the plans' grid (no Python loop over the batch).
+
+        Parameters
+        ----------
+        plans : (AgentPlan, AgentPlan)
+            Plans of agents 1 and 2 (same ``T``, ``n`` and ``dt == self.dt``; each unbatched
+            or with batch ``B``).
+        y0, yd0 : array-like, shape ([B,] 2, n), optional
+            Start positions (default ``r(0)``, the modified DMP's ``r(0) = y_0``) and velocities
+            (default 0), m and m/s.
+        avoidance : (ForceField or None, ForceField or None), optional
+            ``u^A`` per agent (only an agent that perceives the obstacle gets one).
+        rho, feedforward : array-like, optional
+            Fixed interaction term ``u^I_a = rho_a F^S_a / m + c_a`` (``rho`` dimensionless,
+            ``c`` = ``feedforward`` in m/s^2), each of shape (2, n) (constant), (T, 2, n)
+            (time-indexed) or (B, T, 2, n).
+        interaction : InteractionTerm, optional
+            Instead of ``rho``/``feedforward``: a term that may change during the trial.
+
+        Returns
+        -------
+        PairRollout
+
+        Raises
+        ------
+        ParameterError
+            Inconsistent shapes, an agent starting inside an obstacle, or coincident agents
+            at the start with ``k d > 0`` (eq. 2.2 has no direction there).
+        TrajectoryError
+            If the agents come to coincide during the simulation.
+        """
+        p1, p2 = _check_plans(plans, self.dt)
+        n_steps, n = p1.n_steps, p1.n_dims
+        y, z, batched = self._start_state(p1, p2, y0, yd0)
+        bsz = y.shape[0]
+        k = _per_member(self.k, bsz)
+        d = (np.linalg.norm(y[:, 0] - y[:, 1], axis=-1) if self.d is None
+             else _per_member(self.d, bsz))
+        check = (k * d > 0)
+        if check.any() and np.any(np.linalg.norm(y[check, 0] - y[check, 1], axis=-1) <= _COINCIDENT):
+            raise ParameterError("the two agents start at the same position, where the spring "
+                                 "direction of eq. 2.2 is undefined; separate them or use d = 0")
+        fields = _check_fields(avoidance, y)
+        if interaction is not None and (rho is not None or feedforward is not None):
+            raise ParameterError("give either interaction or rho/feedforward, not both")
+        term = interaction
+        if term is None and (rho is not None or feedforward is not None):
+            term = _FixedTerm(rho, feedforward, n_steps, n)
+        coupling = _Coupling(_SpringLaw(k, d, self.dt), self.m, fields, term, self.dt)
+        out = _integrate(self._weights, p1, p2, self.alpha, self.beta, y, z, coupling, n_steps)
+        t = self.dt * np.arange(n_steps)
+        arrays = [np.moveaxis(a, 0, 1) for a in out]          # (B, T, ...)
+        if not batched:
+            arrays, d = [a[0] for a in arrays], d[0]
+        return PairRollout(t, *arrays, rest_length=d)
+
+    def _start_state(self, p1: AgentPlan, p2: AgentPlan, y0, yd0):
+        r0 = np.stack(np.broadcast_arrays(p1.r[..., 0, :], p2.r[..., 0, :]), axis=-2)
+        y = r0 if y0 is None else _finite(y0, "y0")
+        z = np.zeros_like(y) if yd0 is None else _finite(yd0, "yd0")
+        sizes = [a.shape[0] for a in (p1.r, p2.r) if a.ndim == 3]
+        sizes += [a.shape[0] for a in (y, z) if a.ndim == 3]
+        sizes += [np.size(v) for v in (self.k, self.d) if v is not None and np.ndim(v) == 1]
+        bsz = max(sizes, default=1)
+        if any(s not in (1, bsz) for s in sizes):
+            raise ParameterError(f"batch sizes of plans, y0, yd0, k and d disagree: {sizes}")
+        n = p1.n_dims
+        for name, a in (("y0", y), ("yd0", z)):
+            if a.shape[-2:] != (2, n):
+                raise ParameterError(f"{name} must have shape ([B,] 2, {n}), got {a.shape}")
+        shape = (bsz, 2, n)
+        return (np.broadcast_to(y, shape).copy(), np.broadcast_to(z, shape).copy(),
+                bool(sizes))
+
+
+# ------------------------------------------------------------------- kernels
+def _nonnegative(value: ArrayLike, name: str) -> float | np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be numeric, got {value!r}") from None
+    if arr.ndim > 1 or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ParameterError(f"{name} must be a finite number >= 0 or a (B,) array of them, "
+                             f"got {value!r}")
+    return float(arr) if arr.ndim == 0 else arr.copy()
+
+
+def _finite(value: ArrayLike, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} contains non-finite values")
+    return arr
+
+
+def _per_member(value: float | np.ndarray, bsz: int) -> np.ndarray:
+    return np.broadcast_to(np.asarray(value, dtype=float), (bsz,)).copy()
+
+
+def _check_plans(plans: Sequence[AgentPlan], dt: float) -> tuple[AgentPlan, AgentPlan]:
+    if len(plans) != 2 or not all(isinstance(p, AgentPlan) for p in plans):
+        raise ParameterError("plans must be a pair (AgentPlan, AgentPlan)")
+    p1, p2 = plans
+    if (p1.n_steps, p1.n_dims) != (p2.n_steps, p2.n_dims):
+        raise ParameterError(f"the plans differ in (T, n): {(p1.n_steps, p1.n_dims)} vs "
+                             f"{(p2.n_steps, p2.n_dims)}")
+    for i, p in enumerate(plans, 1):
+        if abs(p.dt - dt) > 1e-12 * dt:
+            raise ParameterError(f"plan {i} is sampled at dt = {p.dt} s but the pair steps "
+                                 f"dt = {dt} s; resample the plan or change SpringPair.dt")
+    return p1, p2
+
+
+def _check_fields(avoidance, y: np.ndarray) -> list:
+    if avoidance is None:
+        return [None, None]
+    if len(avoidance) != 2:
+        raise ParameterError("avoidance must be a pair (field or None, field or None)")
+    for a, field in enumerate(avoidance):
+        if field is not None and hasattr(field, "check_clear"):
+            field.check_clear(y[:, a], where=f"start of agent {a + 1}")
+    return list(avoidance)
+
+
+class _SpringLaw:
+    """Eq. 2.2 for a batch: ``F^S_1 = -k (1 - d/|D|) D``, with the coincidence checks."""
+
+    def __init__(self, k: np.ndarray, d: np.ndarray, dt: float) -> None:
+        self.k, self.d, self.dt = k, d, dt
+        self.check = (k * d > 0)
+        self.any_check, self.all_check = bool(self.check.any()), bool(self.check.all())
+        self.any_d = bool(np.any(d > 0))
+        self.neg_k = -k[:, None]
+
+    def __call__(self, y: np.ndarray, t: float) -> np.ndarray:
+        delta = y[:, 0] - y[:, 1]
+        if not self.any_d:
+            return self.neg_k * delta
+        dist = np.sqrt((delta * delta).sum(axis=1))
+        if self.any_check and dist.min() <= _COINCIDENT:
+            near = (dist <= _COINCIDENT) & self.check
+            if near.any():
+                raise TrajectoryError(f"pair {int(np.flatnonzero(near)[0])}: the agents coincide at "
+                                      f"t = {t:.4g} s, where the spring direction of eq. 2.2 is "
+                                      "undefined (d > 0)")
+        factor = self.d / np.maximum(dist, 1e-300)
+        factor -= 1.0
+        factor *= self.k
+        return factor[:, None] * delta
+
+    def check_step(self, y_old: np.ndarray, y_new: np.ndarray, t: float) -> None:
+        """Raise if the line between the agents turned by 90 degrees or more within one step.
+
+        That happens only when they pass through (or very near) each other, where eq. 2.2
+        has no direction; a coincidence between grid points is caught this way.
+        """
+        if not self.any_check:
+            return
+        turn = np.einsum("bi,bi->b", y_old[:, 0] - y_old[:, 1], y_new[:, 0] - y_new[:, 1]) <= 0
+        if (turn if self.all_check else turn & self.check).any():
+            b = int(np.flatnonzero(turn & self.check)[0])
+            raise TrajectoryError(
+                f"pair {b}: the agents passed through each other between t = {t:.4g} s and "
+                f"t = {t + self.dt:.4g} s; eq. 2.2 has no direction where they coincide (d > 0). "
+                "Keep them apart (stiffer spring, other plans) or use d = 0")
+
+
+class _Coupling:
+    """``N(y) = (1 + rho) F^S/m + c + u^A``; also returns the parts for recording."""
+
+    def __init__(self, law: _SpringLaw, m, fields, term, dt) -> None:
+        self.spring, self.check_step, self.m = law, law.check_step, m
+        self.fields, self.term, self.dt = fields, term, dt
+
+    def coefficients(self, k: int):
+        return (None, None) if self.term is None else self.term.coefficients(k)
+
+    def __call__(self, y: np.ndarray, coef, t: float):
+        f1 = self.spring(y, t)
+        acc = np.empty(y.shape)
+        np.multiply(f1, 1.0 / self.m, out=acc[:, 0])
+        np.negative(acc[:, 0], out=acc[:, 1])
+        rho, offset = coef
+        total = acc if rho is None else acc * (1.0 + rho)
+        if offset is not None:
+            total = total + offset
+        ua = None
+        if self.fields[0] is not None or self.fields[1] is not None:
+            ua = np.zeros_like(y)
+            for a, field in enumerate(self.fields):
+                if field is not None:
+                    ua[:, a] = field.force(y[:, a])
+            total = total + ua
+        return total, f1, ua, acc
+
+
+def _etd_weights(alpha: float, beta: float, h: float) -> dict[str, Any]:
+    """Exact flows for h and h/2 and the ETDRK4 weights ``h phi_j(A h) b`` (Cox & Matthews 2002).
+
+    ``"inputs"`` (6, 4) maps ``[u_k, u'_k, u_k+1, u'_k+1]`` of a step to the input increments of
+    the full step and of both half steps (rows: full y, z; first half y, z; second half y, z).
+    The half steps use the cubic Hermite interpolant's mid-step value and slope
+    ``u_m = (u_k + u_k+1)/2 + h (u'_k - u'_k+1)/8``, ``u'_m = 3 (u_k+1 - u_k)/(2h) - (u'_k + u'_k+1)/4``.
+    """
+    full = discretize(alpha, beta, 1.0, h, "cubic")
+    half = discretize(alpha, beta, 1.0, h / 2, "cubic")
+    a_h = np.array([[0.0, 1.0], [-alpha * beta, -alpha]]) * h
+    _, p1, p2, p3 = van_loan_chain(a_h, np.array([0.0, h]), 2)   # h phi_1, h phi_2, h phi_3
+    eye = np.eye(4)
+    mid = np.array([0.5, 0.5, h / 8, -h / 8])
+    dmid = np.array([-1.5 / h, 1.5 / h, -0.25, -0.25])
+    g = lambda d, a, b, da, db: (np.outer(d.g0, a) + np.outer(d.g1, b) + np.outer(d.h0, da)
+                                 + np.outer(d.h1, db))
+    inputs = np.vstack([g(full, eye[0], eye[1], eye[2], eye[3]),
+                        g(half, eye[0], mid, eye[2], dmid), g(half, mid, eye[1], dmid, eye[3])])
+    inputs = inputs[:, [0, 2, 1, 3]]            # columns in the order u_k, u'_k, u_k+1, u'_k+1
+    return {"full": full.Ad, "half": half.Ad, "inputs": inputs, "q": half.acc_zoh,
+            "wu": p1 - 3 * p2 + 4 * p3, "wab": 2 * p2 - 4 * p3, "wc": 4 * p3 - p2}
+
+
+def _flow(ad: np.ndarray, y, z, v):
+    return ad[0, 0] * y + ad[0, 1] * z + v[0], ad[1, 0] * y + ad[1, 1] * z + v[1]
+
+
+def _stack_inputs(p1: AgentPlan, p2: AgentPlan, alpha: float, beta: float) -> np.ndarray:
+    """Known inputs and their rates of both agents, shape (T, 2 [u, u'], B', 2 [agent], n)."""
+    parts = []
+    for pair in zip(p1.inputs(alpha, beta), p2.inputs(alpha, beta)):
+        a, b = (x[:, None] if x.ndim == 2 else x for x in pair)
+        parts.append(np.stack(np.broadcast_arrays(a, b), axis=2))
+    return np.stack(parts, axis=1)
+
+
+def _etd_step(w, coupling, k: int, y, z, v, coef):
+    """One ETDRK4 step (Cox & Matthews 2002, eqs. 26-29) around the exact linear flows.
+
+    ``v`` (6, B', 2, n): input increments of the full step and both half steps; ``coef`` the
+    interaction coefficients held over the step. Returns ``y, z`` at ``t_k+1`` and ``N(y_k)``
+    with its parts.
+    """
+    h, q, half = coupling.dt, w["q"], w["half"]
+    first = coupling(y, coef, k * h)
+    n_n = first[0]
+    yh, zh = _flow(half, y, z, v[2:4])
+    ya, za = yh + q[0] * n_n, zh + q[1] * n_n
+    n_a = coupling(ya, coef, (k + 0.5) * h)[0]
+    n_b = coupling(yh + q[0] * n_a, coef, (k + 0.5) * h)[0]
+    yc = _flow(half, ya, za, v[4:6])[0] + q[0] * (2.0 * n_b - n_n)
+    n_c = coupling(yc, coef, (k + 1) * h)[0]
+    yf, zf = _flow(w["full"], y, z, v[0:2])
+    wu, wab, wc = w["wu"], w["wab"], w["wc"]
+    mid = n_a + n_b
+    return (yf + wu[0] * n_n + wab[0] * mid + wc[0] * n_c,
+            zf + wu[1] * n_n + wab[1] * mid + wc[1] * n_c, first)
+
+
+def _integrate(w, p1, p2, alpha, beta, y, z, coupling, n_steps):
+    """Time loop over the ETDRK4 steps; returns the recorded arrays with time first."""
+    ud = _stack_inputs(p1, p2, alpha, beta)
+    flat, step_shape = ud.reshape(n_steps, 2, -1), (6,) + ud.shape[2:]
+    shape = (n_steps,) + y.shape
+    ys, zs, ua_rec, ui_rec = np.empty(shape), np.empty(shape), np.zeros(shape), np.zeros(shape)
+    spring = np.zeros((n_steps, y.shape[0], y.shape[-1]))
+    ys[0], zs[0] = y, z
+    for k in range(n_steps - 1):
+        v = (w["inputs"] @ flat[k:k + 2].reshape(4, -1)).reshape(step_shape)
+        coef = coupling.coefficients(k)
+        y, z, (_, spring[k], ua, acc) = _etd_step(w, coupling, k, y, z, v, coef)
+        _record(k, ua, acc, coef, ua_rec, ui_rec)
+        coupling.check_step(ys[k], y, k * coupling.dt)
+        ys[k + 1], zs[k + 1] = y, z
+        if coupling.term is not None:
+            coupling.term.observe(k, y, coupling.spring(y, (k + 1) * coupling.dt))
+    last = n_steps - 1
+    coef = coupling.coefficients(last)
+    _, spring[last], ua, acc = coupling(y, coef, last * coupling.dt)
+    _record(last, ua, acc, coef, ua_rec, ui_rec)
+    return ys, zs, spring, ua_rec, ui_rec
+
+
+def _record(k, ua, acc, coef, ua_rec, ui_rec) -> None:
+    if ua is not None:
+        ua_rec[k] = ua
+    rho, offset = coef
+    if rho is not None:
+        ui_rec[k] = rho * acc
+    if offset is not None:
+        ui_rec[k] += offset
