@@ -20,6 +20,7 @@ SCENARIOS: dict[str, str] = {
     "lasa": "motorbase.scenarios.lasa",
     "periodic": "motorbase.scenarios.periodic",
     "coupled_agents": "motorbase.scenarios.coupled_agents",
+    "ilc": "motorbase.scenarios.ilc",
 }
 
 __all__ = ["SCENARIOS", "ScenarioResult", "ProgressCallback", "run_scenario", "get_scenario",

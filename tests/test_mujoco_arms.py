@@ -1,0 +1,80 @@
+"""MuJoCo two-arm scene (extra ``sim``): kinematics, contact, box, and a short ILC run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco", reason="the MuJoCo tests need the 'sim' extra: "
+                             "pip install 'motorbase[sim]'")
+
+from motorbase.coupling.errors_sources import ContactForceError  # noqa: E402
+from motorbase.coupling.ilc import ILC, lifted_matrix  # noqa: E402
+from motorbase.coupling.plants import CoupledArmsPlant  # noqa: E402
+from motorbase.errors import ParameterError  # noqa: E402
+from motorbase.scenarios import ilc as scenario  # noqa: E402
+from motorbase.sim.mujoco_arms import LWR4, MujocoArms, scene_xml  # noqa: E402
+
+
+def _hold(n: int, z=(0.35, 0.35)) -> np.ndarray:
+    ref = np.zeros((n, 2, 3))
+    ref[:, 0] = [0.55, -0.15, z[0]]
+    ref[:, 1] = [0.55, 0.15, z[1]]
+    return ref
+
+
+def test_arm_kinematics_reach():
+    env = MujocoArms("free")
+    assert env.model.nq == 14 and env.model.nsensor == 4
+    reach = LWR4["shoulder"] + LWR4["upper_arm"] + LWR4["forearm"] + LWR4["flange"]
+    assert np.isclose(reach, 1.178)
+    q = env.inverse_kinematics(_hold(1)[0])
+    env.kin.qpos[:14] = q
+    env.mj.mj_kinematics(env.model, env.kin)
+    for a in range(2):
+        assert np.abs(env.kin.site_xpos[env.tip[a]] - _hold(1)[0, a]).max() < 1e-3
+
+
+def test_tracking_and_table_contact():
+    n = 301
+    ref = _hold(n, z=(0.35, 0.35))
+    ref[:, 0, 2] = 0.35 - 0.06 * np.clip(np.arange(n) / 150, 0, 1)   # press into the table
+    env = MujocoArms("wipe", table_height=0.30)
+    rec = env.simulate(ref)
+    assert np.abs(rec.position[0, :, 1] - ref[:, 1]).max() < 5e-3
+    force = rec.contact_force[0, -50:, 0, 2]
+    assert force.mean() > 5.0 and np.all(rec.contact_force[0, :100, 0, 2] < 1.0)
+
+
+def test_box_couples_the_hands():
+    n = 201
+    ref = _hold(n)
+    ref[:, 1, 1] += 0.01 * np.clip(np.arange(n) / 100, 0, 1)       # pull the box 1 cm
+    rec = MujocoArms("box").simulate(ref)
+    rel = rec.position[0, -1, 1, 1] - rec.position[0, -1, 0, 1]
+    assert abs(rel - 0.3) < 2e-3                                    # the stiff box resists
+    assert rec.box_force[0, -1, 1, 1] < -1.0                        # pulls arm 2 back
+
+
+def test_short_force_ilc_reduces_error():
+    cfg = scenario.merge_config(scenario.SMALL_CONFIG, {"tau": 1.2})
+    t, s = scenario._grid(cfg)
+    wipe = scenario.wipe_stroke(t, s, 0.30, 0.007, x0=0.45, y0=-0.15, length=0.1)
+    dmps = [scenario._fit(t, wipe, 30), scenario._fit(t, np.tile([0.5, 0.25, 0.45], (t.size, 1)), 30)]
+    env = MujocoArms("wipe", table_height=0.304)
+    source = ContactForceError(scenario.force_profile(10.0, dmps[0].phase_system.alpha_x),
+                               agent=0, n_agents=2)
+    plant = CoupledArmsPlant(dmps, env, source, mode="velocity+acceleration")
+    lifted = lifted_matrix(plant, method="toeplitz", at=t.size // 2)
+    ilc = ILC.for_plant(plant, gain=0.8 / float(lifted.dc_gain()[0, 0]), cutoff_hz=5.0)
+    history = ilc.learn(plant, 4, lifted=lifted)
+    assert history.report.converges and history.rms[-1] < 0.4 * history.rms[0]
+
+
+def test_bad_scene_input():
+    with pytest.raises(ParameterError, match="scene"):
+        scene_xml("kitchen")
+    with pytest.raises(ParameterError, match="multiple"):
+        MujocoArms("free", dt=0.0025)
+    with pytest.raises(ParameterError, match="shape"):
+        MujocoArms("free").simulate(np.zeros((10, 3, 3)))
