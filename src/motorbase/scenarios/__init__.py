@@ -21,6 +21,7 @@ SCENARIOS: dict[str, str] = {
     "periodic": "motorbase.scenarios.periodic",
     "coupled_agents": "motorbase.scenarios.coupled_agents",
     "ilc": "motorbase.scenarios.ilc",
+    "discovery": "motorbase.scenarios.discovery",
 }
 
 __all__ = ["SCENARIOS", "ScenarioResult", "ProgressCallback", "run_scenario", "get_scenario",

@@ -1,0 +1,118 @@
+"""Saved indexes of a :class:`~motorbase.database.MotionStore`: tree + graphs + parameters.
+
+:class:`IndexTables` is the part of ``MotionStore`` that writes and reads the tables
+``indexes``, ``index_clips`` and ``index_arrays`` (see :mod:`._schema`). Arrays are stored
+one per row (split into chunks of at most ``CHUNK_BYTES``) as raw little-endian bytes with
+dtype and shape; parameters as JSON. Nothing is pickled.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError, SerializationError
+from . import _schema as sch
+from .graphs import TransitionGraphs
+from .states import StateScaler
+from .tree import MotionTree
+
+__all__ = ["IndexTables", "StoredIndex"]
+
+
+@dataclass(frozen=True)
+class StoredIndex:
+    """A built index read back from a store by :meth:`MotionStore.load_index`."""
+
+    name: str
+    tree: MotionTree
+    graphs: TransitionGraphs
+    scaler: StateScaler | None
+    params: dict[str, Any]
+    created: str
+    clip_ids: tuple[int, ...] = field(default=())
+
+
+class IndexTables:
+    """Index persistence; mixed into ``MotionStore`` (uses its connection and helpers)."""
+
+    path: str
+    _conn: sqlite3.Connection
+
+    def save_index(self, name: str, tree: MotionTree, graphs: TransitionGraphs,
+                   params: Mapping[str, Any] | None = None,
+                   scaler: StateScaler | None = None) -> None:
+        """Store a built index under ``name`` (replacing one of that name), in one transaction.
+
+        ``params`` (JSON) should say how it was built (split, epsilon, dt ...); the tree's
+        and graphs' own parameters and the ``scaler`` are stored beside them.
+        """
+        if not isinstance(tree, MotionTree) or not isinstance(graphs, TransitionGraphs):
+            raise ParameterError("save_index needs a MotionTree and a TransitionGraphs")
+        if graphs.n_levels != tree.n_levels:
+            raise ParameterError(f"graphs have {graphs.n_levels} levels, tree {tree.n_levels}")
+        clip_ids = sorted(int(c) for c in np.unique(tree.frame_clip))
+        meta = {"params": dict(params or {}), "tree": tree.params, "graphs": graphs.params,
+                "scaler": None if scaler is None else scaler.to_dict()}
+        text = sch.to_json(meta, f"parameters of index {name!r}")
+        parts = [("tree", tree.to_arrays()), ("graphs", graphs.to_arrays())]
+        with self.transaction(), self._errors(f"save index {name!r}"):
+            known = {r[0] for r in self._rows("SELECT id FROM clips")}
+            missing = [c for c in clip_ids if c not in known]
+            if missing:
+                raise ParameterError(
+                    f"index {name!r} refers to clip ids {missing[:5]} that are not in this store; "
+                    "build it from this store's clips")
+            self._conn.execute("DELETE FROM indexes WHERE name = ?", (name,))
+            self._conn.execute("INSERT INTO indexes VALUES (?,?,?)", (name, sch.utc_now(), text))
+            self._conn.executemany("INSERT INTO index_clips VALUES (?,?)",
+                                   [(name, c) for c in clip_ids])
+            for part, arrays in parts:
+                for key, arr in arrays.items():
+                    dtype, shape, chunks = sch.array_to_chunks(arr)
+                    self._conn.executemany(
+                        "INSERT INTO index_arrays VALUES (?,?,?,?,?,?,?)",
+                        [(name, part, key, i, dtype, sch.to_json(shape, "shape"), c)
+                         for i, c in enumerate(chunks)])
+
+    def indexes(self) -> list[str]:
+        """Names of the saved indexes."""
+        return [r[0] for r in self._rows("SELECT name FROM indexes ORDER BY name")]
+
+    def load_index(self, name: str = "default") -> StoredIndex:
+        """Read back an index saved by :meth:`save_index`."""
+        rows = self._rows("SELECT created, params FROM indexes WHERE name = ?", (name,),
+                          f"load index {name!r}")
+        if not rows:
+            raise ParameterError(
+                f"{self.path}: no index named {name!r}; saved indexes: {self.indexes()}")
+        created, text = rows[0]
+        where = f"{self.path}: index {name!r}"
+        meta = sch.from_json(text, where)
+        parts: dict[str, dict[str, list]] = {"tree": {}, "graphs": {}}
+        for part, key, dtype, shape, data in self._rows(
+                "SELECT part, key, dtype, shape, data FROM index_arrays WHERE index_name = ? "
+                "ORDER BY part, key, chunk", (name,), f"load index {name!r}"):
+            entry = parts.setdefault(part, {}).setdefault(key, [dtype, shape, []])
+            entry[2].append(data)
+        arrays = {p: {k: sch.chunks_to_array(d, s, c, f"{where} array {p}/{k}")
+                      for k, (d, s, c) in v.items()} for p, v in parts.items()}
+        try:
+            tree = MotionTree.from_arrays(arrays["tree"], meta["tree"])
+            graphs = TransitionGraphs.from_arrays(arrays["graphs"], meta["graphs"])
+            scaler = None if meta["scaler"] is None else StateScaler.from_dict(meta["scaler"])
+        except (KeyError, TypeError) as exc:
+            raise SerializationError(f"{where}: incomplete stored index ({exc!r})") from None
+        clip_ids = tuple(r[0] for r in self._rows(
+            "SELECT clip_id FROM index_clips WHERE index_name = ? ORDER BY clip_id", (name,)))
+        return StoredIndex(name, tree, graphs, scaler, meta["params"], created, clip_ids)
+
+    def remove_index(self, name: str) -> None:
+        """Delete a saved index."""
+        with self.transaction(), self._errors(f"remove index {name!r}"):
+            if self._conn.execute("DELETE FROM indexes WHERE name = ?", (name,)).rowcount == 0:
+                raise ParameterError(f"{self.path}: no index named {name!r}")

@@ -1,0 +1,274 @@
+"""Frame states of a motion database: positions + velocities, scaled per block.
+
+Every sample ("frame") of every clip becomes a state ``s = [x; xdot]`` (Deniša & Ude 2015,
+§2.1 of the spec: positions and velocities of the robot trajectory). Position and velocity
+have different units, so each block is z-scored before clustering [DES]:
+``s_scaled = (s - mu) / sigma`` with ``mu`` the per-dimension mean and ``sigma`` one number
+per block (``scaling="block"``: the root mean variance of the block, keeping Euclidean
+geometry inside the block) or one per dimension (``scaling="dim"``). The fitted
+:class:`StateScaler` is stored with the index so new states map into the same space.
+
+:func:`frame_states` builds the states of a list of trajectories, :func:`build_index`
+builds, and saves, the tree and graphs of the clips of a store.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..core.trajectory import Trajectory
+from ..errors import ParameterError, SerializationError, TrajectoryError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .store import MotionStore, StoredIndex
+
+__all__ = ["SCALINGS", "FrameStates", "StateScaler", "build_index", "frame_states"]
+
+SCALINGS = ("block", "dim")
+_DT_RTOL = 1e-6
+
+
+@dataclass(frozen=True)
+class StateScaler:
+    """Affine map of raw states ``[x; xdot]`` to the scaled space the tree is built in.
+
+    ``scaled = (raw - mean) / scale``, element-wise; ``scale`` already holds the
+    ``1 / velocity_weight`` factor of the velocity block.
+
+    Attributes
+    ----------
+    mean, scale : ndarray, shape (2 * n_position,)
+        Per-dimension offset (units of the raw state) and divisor (> 0).
+    n_position : int
+        Number of position dimensions ``D``; the state has ``2 D``.
+    scaling : str
+        ``"block"`` or ``"dim"`` (how ``scale`` was fitted).
+    velocity_weight : float
+        Extra weight on the velocity block after z-scoring.
+    """
+
+    mean: np.ndarray
+    scale: np.ndarray
+    n_position: int
+    scaling: str = "block"
+    velocity_weight: float = 1.0
+
+    @classmethod
+    def fit(cls, raw: ArrayLike, n_position: int, scaling: str = "block",
+            velocity_weight: float = 1.0) -> StateScaler:
+        """Fit the z-score per block (or per dimension) to raw states of shape (N, 2 D).
+
+        Block scaling: ``sigma_b = sqrt(mean_{d in b} var_d)`` for the position block and the
+        velocity block; a block (or dimension) without spread gets ``sigma = 1``.
+        """
+        raw = np.asarray(raw, dtype=float)
+        if scaling not in SCALINGS:
+            raise ParameterError(f"scaling must be one of {SCALINGS}, got {scaling!r}")
+        if raw.ndim != 2 or raw.shape[1] != 2 * n_position or raw.shape[0] < 1:
+            raise ParameterError(
+                f"raw states must have shape (N, {2 * n_position}), got {raw.shape}")
+        if not (np.isfinite(velocity_weight) and velocity_weight > 0):
+            raise ParameterError(f"velocity_weight must be positive, got {velocity_weight!r}")
+        mean = raw.mean(axis=0)
+        var = raw.var(axis=0)
+        if scaling == "dim":
+            scale = np.sqrt(var)
+        else:
+            blocks = [np.sqrt(var[:n_position].mean()), np.sqrt(var[n_position:].mean())]
+            scale = np.repeat(blocks, n_position)
+        scale = np.where(scale > 1e-12 * max(1.0, float(np.abs(mean).max())), scale, 1.0)
+        scale[n_position:] /= velocity_weight
+        return cls(mean, scale, int(n_position), scaling, float(velocity_weight))
+
+    @property
+    def n_state(self) -> int:
+        """State dimension ``2 D``."""
+        return 2 * self.n_position
+
+    def transform(self, raw: ArrayLike) -> np.ndarray:
+        """Scaled states of raw states, shape (N, 2 D) or (2 D,)."""
+        raw = np.asarray(raw, dtype=float)
+        if raw.shape[-1] != self.n_state:
+            raise ParameterError(f"states must have {self.n_state} columns, got shape {raw.shape}")
+        return (raw - self.mean) / self.scale
+
+    def inverse_transform(self, scaled: ArrayLike) -> np.ndarray:
+        """Raw states of scaled states (inverse of :meth:`transform`)."""
+        scaled = np.asarray(scaled, dtype=float)
+        if scaled.shape[-1] != self.n_state:
+            raise ParameterError(f"states must have {self.n_state} columns, got {scaled.shape}")
+        return scaled * self.scale + self.mean
+
+    def state_of(self, position: ArrayLike, velocity: ArrayLike | None = None) -> np.ndarray:
+        """Scaled state of one position (and velocity, default zero), shape (2 D,)."""
+        x = np.asarray(position, dtype=float).reshape(-1)
+        v = np.zeros_like(x) if velocity is None else np.asarray(velocity, dtype=float).reshape(-1)
+        if x.shape != (self.n_position,) or v.shape != (self.n_position,):
+            raise ParameterError(f"position and velocity must have {self.n_position} entries, "
+                                 f"got {x.shape} and {v.shape}")
+        return self.transform(np.concatenate([x, v]))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return {"mean": self.mean.tolist(), "scale": self.scale.tolist(),
+                "n_position": self.n_position, "scaling": self.scaling,
+                "velocity_weight": self.velocity_weight}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> StateScaler:
+        """Inverse of :meth:`to_dict` (``SerializationError`` on inconsistent data)."""
+        try:
+            n = int(data["n_position"])
+            mean = np.asarray(data["mean"], dtype=float)
+            scale = np.asarray(data["scale"], dtype=float)
+            out = cls(mean, scale, n, str(data["scaling"]), float(data["velocity_weight"]))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SerializationError(f"invalid stored state scaler: {exc!r}") from None
+        if mean.shape != (2 * n,) or scale.shape != (2 * n,) or not np.all(scale > 0):
+            raise SerializationError(f"stored state scaler has inconsistent shapes {mean.shape}, "
+                                     f"{scale.shape} for n_position = {n}")
+        return out
+
+
+@dataclass(frozen=True)
+class FrameStates:
+    """The frames of a set of clips, ready for :meth:`MotionTree.build`.
+
+    Attributes
+    ----------
+    states : ndarray, shape (N, 2 D)
+        Scaled states ``scaler.transform([y, yd])``, clips one after another.
+    positions : ndarray, shape (N, D)
+        Raw positions (units of the clips), for node representatives.
+    clip_ids : ndarray of int64, shape (N,)
+        Clip id of each frame.
+    frame_index : ndarray of int64, shape (N,)
+        Sample number of each frame within its clip (0, 1, ...).
+    scaler : StateScaler
+    dt : float
+        The common sampling step of the clips, s.
+    """
+
+    states: np.ndarray
+    positions: np.ndarray
+    clip_ids: np.ndarray
+    frame_index: np.ndarray
+    scaler: StateScaler
+    dt: float
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames N."""
+        return int(self.states.shape[0])
+
+
+def _common_dt(trajs: Sequence[Trajectory], ids: Sequence[int]) -> float:
+    dts = [tr.dt for tr in trajs]
+    for cid, dt in zip(ids, dts):
+        if dt is None:
+            raise TrajectoryError(f"clip {cid} is not uniformly sampled; pass dt=... to resample")
+    ref = dts[0]
+    for cid, dt in zip(ids, dts):
+        if abs(dt - ref) > _DT_RTOL * ref:
+            raise TrajectoryError(
+                f"clips have different sampling steps (clip {ids[0]}: {ref:g} s, clip {cid}: "
+                f"{dt:g} s); pass dt=... to resample them onto one step")
+    return float(ref)
+
+
+def frame_states(trajs: Sequence[Trajectory], clip_ids: Sequence[int] | None = None, *,
+                 dt: float | None = None, scaler: StateScaler | None = None,
+                 scaling: str = "block", velocity_weight: float = 1.0) -> FrameStates:
+    """Stack the frames of several clips into scaled states ``[x; xdot]``.
+
+    Parameters
+    ----------
+    trajs : sequence of Trajectory
+        The clips; all must have the same number of dimensions ``D``.
+    clip_ids : sequence of int, optional
+        An id per clip (default ``0 .. K-1``).
+    dt : float, optional
+        Resample every clip to this step (s) first (``Trajectory.resample``). Without it
+        the clips must already share one uniform step.
+    scaler : StateScaler, optional
+        Use this scaling instead of fitting one (e.g. to add clips to an existing space).
+    scaling, velocity_weight
+        Passed to :meth:`StateScaler.fit`.
+
+    Raises
+    ------
+    ParameterError
+        No clips, or clip ids not distinct / of the wrong count.
+    TrajectoryError
+        Clips of different dimension (naming the first offending clip), or different steps.
+    """
+    trajs = list(trajs)
+    if not trajs:
+        raise ParameterError("no clips to build frame states from (the selection is empty)")
+    ids = list(range(len(trajs))) if clip_ids is None else [int(c) for c in clip_ids]
+    if len(ids) != len(trajs) or len(set(ids)) != len(ids):
+        raise ParameterError(f"need {len(trajs)} distinct clip ids, got {ids}")
+    for cid, tr in zip(ids, trajs):
+        if not isinstance(tr, Trajectory):
+            raise ParameterError(f"clip {cid} is a {type(tr).__name__}, not a Trajectory")
+        if tr.n_dims != trajs[0].n_dims:
+            raise TrajectoryError(
+                f"clips of different dimension cannot share one index: clip {ids[0]} has "
+                f"D = {trajs[0].n_dims}, clip {cid} has D = {tr.n_dims}")
+    if dt is not None:
+        trajs = [tr.resample(dt) for tr in trajs]
+    step = _common_dt(trajs, ids)
+    raw = np.concatenate([np.hstack([tr.y, tr.yd]) for tr in trajs])
+    n_pos = trajs[0].n_dims
+    if scaler is None:
+        scaler = StateScaler.fit(raw, n_pos, scaling, velocity_weight)
+    elif scaler.n_position != n_pos:
+        raise ParameterError(f"scaler is for D = {scaler.n_position}, clips have D = {n_pos}")
+    lengths = [tr.n_steps for tr in trajs]
+    return FrameStates(
+        states=scaler.transform(raw), positions=raw[:, :n_pos].copy(),
+        clip_ids=np.repeat(np.asarray(ids, dtype=np.int64), lengths),
+        frame_index=np.concatenate([np.arange(n, dtype=np.int64) for n in lengths]),
+        scaler=scaler, dt=step)
+
+
+def build_index(store: MotionStore, name: str = "default", *,
+                clip_ids: Sequence[int] | None = None, kind: str | None = None,
+                dt: float | None = None, scaling: str = "block", velocity_weight: float = 1.0,
+                self_transitions: bool = True, **tree_params: Any) -> StoredIndex:
+    """Build the tree and transition graphs of a store's clips and save them as ``name``.
+
+    Clips are ``clip_ids`` or every clip of ``kind`` (default: all clips). States follow
+    :func:`frame_states`; ``tree_params`` go to :meth:`MotionTree.build` (``split``,
+    ``epsilon``, ``min_frames``, ``max_depth``, ``regularization``, ``kmeans_iter``).
+    Building reads only; the save is one transaction. Returns the saved index.
+
+    Raises
+    ------
+    ParameterError
+        The store (or the selection) holds no clips.
+    TrajectoryError
+        Clips of different dimension or sampling step (pass ``dt``).
+    """
+    from .graphs import TransitionGraphs
+    from .tree import MotionTree
+
+    ids = [c.id for c in store.clips(kind)] if clip_ids is None else [int(c) for c in clip_ids]
+    if not ids:
+        what = f"clips of kind {kind!r}" if kind is not None else "clips"
+        raise ParameterError(f"{store.path}: the store holds no {what}; import some first")
+    frames = frame_states(store.get_clips(ids), ids, dt=dt, scaling=scaling,
+                          velocity_weight=velocity_weight)
+    tree = MotionTree.build(frames.states, clip_ids=frames.clip_ids,
+                            frame_index=frames.frame_index, positions=frames.positions,
+                            **tree_params)
+    graphs = TransitionGraphs.build(tree, self_transitions=self_transitions)
+    params = {"dt": frames.dt, "kind": kind, "scaling": scaling,
+              "velocity_weight": velocity_weight}
+    store.save_index(name, tree, graphs, params, frames.scaler)
+    return store.load_index(name)

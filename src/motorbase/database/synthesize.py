@@ -1,0 +1,331 @@
+"""New movements from the motion database: search, join, encode (Denisa & Ude 2015, spec 2.2).
+
+``synthesize(source, start, goal, level)`` finds partial paths between the start and the goal
+(:func:`~motorbase.database.search.find_partial_paths`), turns each into time-stamped node
+representatives (:func:`~motorbase.database.search.node_timeline`), joins them into one
+jerk-minimal rest-to-rest trajectory (:func:`~motorbase.database.join.min_jerk_join`) and
+encodes it as a DMP. The :class:`SynthesisReport` says what was found and how good it is.
+
+Timing of node representatives (step 3): ``node_timeline`` places them by node durations
+(spec 2.1: ``"clips"``; ``"dwell"``), by the clips' own transit times (``"transit"``), or --
+the default -- consistently with the nodes' mean velocities (``"velocity"``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..core.trajectory import Trajectory
+from ..errors import ParameterError
+from ..primitives.dmp import DMP
+from .join import JoinResult, min_jerk_join
+from .search import SearchIndex, SearchResult, find_partial_paths
+from .tree import MotionTree
+
+__all__ = [
+    "DURATION_RULES",
+    "SynthesisReport",
+    "as_search_index",
+    "join_nodes",
+    "node_durations",
+    "node_timeline",
+    "peak_jerk",
+    "synthesize",
+    "transit_times",
+    "velocity_times",
+]
+
+
+@dataclass(frozen=True)
+class SynthesisReport:
+    """What :func:`synthesize` found.
+
+    Attributes
+    ----------
+    partial_paths : list of list of int
+        Node ids (global) of each partial path at ``level``.
+    level, found_level : int
+        Requested level L and the level l* where start and goal were connected.
+    levels_searched : list of int
+    n_partial_paths : int
+    duration_s : float
+    jerk_cost : float
+        ``int |y'''|^2 dt`` of the joined trajectory (units^2 / s^5).
+    peak_jerk, dmp_peak_jerk : float
+        ``max_t |y'''(t)|`` of the joined trajectory and of the DMP rollout (units / s^3).
+    goal_error, dmp_goal_error : float
+        ``|y(T) - goal|`` of the joined trajectory and of the DMP rollout (units).
+    fidelity_rmse : float
+        RMS distance of the joined trajectory to the node representatives (units).
+    objective : float
+        Optimal value of the joining QP.
+    """
+
+    partial_paths: list
+    level: int
+    found_level: int
+    levels_searched: list
+    n_partial_paths: int
+    duration_s: float
+    jerk_cost: float
+    peak_jerk: float
+    dmp_peak_jerk: float
+    goal_error: float
+    dmp_goal_error: float
+    fidelity_rmse: float
+    objective: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return asdict(self)
+
+
+DURATION_RULES = ("velocity", "transit", "dwell", "clips")
+
+
+def node_durations(tree: MotionTree, level: int, dt: float, rule: str = "dwell") -> np.ndarray:
+    """Duration (s) of every node of the tree as seen at ``level``, shape (M,).
+
+    ``"clips"``: ``T = (n_frames / n_clips) dt`` (spec 2.1, the re-implementation's rule).
+    ``"dwell"`` (also used by ``"transit"``) [DES]: the frame-weighted mean stay of a clip,
+    ``T = sum_c n_c^2 / sum_c n_c dt`` with ``n_c`` the frames of clip c in the node -- the
+    same for a node one clip crosses, but not shortened by a few stray frames of other clips.
+    """
+    if rule not in DURATION_RULES:
+        raise ParameterError(f"duration_rule must be one of {DURATION_RULES}, got {rule!r}")
+    if rule == "clips":
+        return tree.node_duration(dt)
+    owner, _, counts, _ = _clip_visits(tree, level)
+    num = np.bincount(owner, weights=counts ** 2, minlength=tree.n_nodes)
+    den = np.bincount(owner, weights=counts, minlength=tree.n_nodes)
+    out = tree.node_duration(dt).astype(float)
+    has = den > 0
+    out[has] = num[has] / den[has] * dt
+    return out
+
+
+def _clip_visits(tree: MotionTree, level: int):
+    """Per (node, clip) visit at ``level``: node (V,), clip code (V,), frame count (V,) and
+    mean frame index (V,), sorted by ``node * n_clips + clip``."""
+    nodes = tree.frame_nodes(level)
+    _, clip = np.unique(tree.frame_clip, return_inverse=True)
+    n_clips = int(clip.max()) + 1
+    pairs, inverse, counts = np.unique(nodes * n_clips + clip, return_inverse=True,
+                                       return_counts=True)
+    mean_index = np.bincount(inverse, weights=tree.frame_index.astype(float)) / counts
+    return pairs // n_clips, pairs % n_clips, counts.astype(float), mean_index
+
+
+def index_durations(index: SearchIndex, level: int, rule: str) -> np.ndarray:
+    """:func:`node_durations` of an index, memoised per (level, rule)."""
+    key = ("durations", level, rule)
+    if key not in index._cache:
+        index._cache[key] = node_durations(index.tree, level, index.dt, rule)
+    return index._cache[key]
+
+
+def transit_times(index: SearchIndex, level: int, nodes: ArrayLike) -> np.ndarray:
+    """Time (s) between consecutive nodes of a path, as the demonstrations took it, (n - 1,).
+
+    For an edge k -> l: the mean, over clips visiting both nodes with a later mean frame
+    time in l than in k, of that difference, weighted by ``min(n_c(k), n_c(l))`` [DES].
+    An edge no clip traverses forwards gets the ``"dwell"`` spacing (mean of the two
+    node durations).
+    """
+    key = ("visits", level)
+    if key not in index._cache:
+        owner, clip, counts, mean_index = _clip_visits(index.tree, level)
+        n_clips = int(clip.max()) + 1
+        index._cache[key] = (owner * n_clips + clip, n_clips, counts, mean_index,
+                             np.r_[np.searchsorted(owner, np.arange(index.tree.n_nodes)),
+                                   owner.size])
+    pair_key, n_clips, counts, mean_index, bounds = index._cache[key]
+    nodes = np.asarray(nodes, dtype=np.int64)
+    dwell = index_durations(index, level, "dwell")
+    out = 0.5 * (dwell[nodes[1:]] + dwell[nodes[:-1]])
+    if nodes.size < 2:
+        return out
+    src, dst = nodes[:-1], nodes[1:]
+    # every visit (node k, clip c) of a source node, looked up at the edge's target node
+    lengths = bounds[src + 1] - bounds[src]
+    edge = np.repeat(np.arange(src.size), lengths)
+    rows = np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths) \
+        + np.repeat(bounds[src], lengths)
+    want = dst[edge] * n_clips + pair_key[rows] % n_clips
+    hit = np.minimum(np.searchsorted(pair_key, want), pair_key.size - 1)
+    found = pair_key[hit] == want
+    delta = np.where(found, mean_index[hit] - mean_index[rows], 0.0)
+    weight = np.where(found & (delta > 0), np.minimum(counts[rows], counts[hit]), 0.0)
+    total = np.bincount(edge, weights=weight, minlength=src.size)
+    moved = np.bincount(edge, weights=weight * delta, minlength=src.size)
+    good = total > 0
+    out[good] = moved[good] / total[good] * index.dt
+    return out
+
+
+def velocity_times(index: SearchIndex, level: int, nodes: ArrayLike,
+                   kappa: float = 0.1) -> np.ndarray:
+    """Time (s) between consecutive node representatives from the nodes' mean velocities.
+
+    A representative is the mean position of its node's frames and ``v_k`` the mean velocity
+    of the same frames, so ``x_l - x_k ~ vbar dt`` with ``vbar = (v_k + v_l) / 2``. The
+    least-squares ``dt``, pulled towards the :func:`transit_times` value ``dt_tr`` where the
+    nodes hardly move [DES]::
+
+        dt = (dx . vbar + kappa^2 V^2 dt_tr) / (|vbar|^2 + kappa^2 V^2)
+
+    with ``V`` the median ``|vbar|`` along the path. Unlike per-clip clocks this stays
+    consistent with the representatives in nodes that mix frames of several clips.
+    """
+    nodes = np.asarray(nodes, dtype=np.int64)
+    transit = transit_times(index, level, nodes)
+    if index.scaler is None or nodes.size < 2:
+        return transit
+    d = index.scaler.n_position
+    vel = index.scaler.inverse_transform(index.tree.mean[nodes])[:, d:]
+    pos = index.tree.representative[nodes]
+    vbar = 0.5 * (vel[1:] + vel[:-1])
+    v2 = np.sum(vbar**2, axis=1)
+    ridge = kappa**2 * max(float(np.median(v2)), 1e-300)
+    steps = (np.sum(np.diff(pos, axis=0) * vbar, axis=1) + ridge * transit) / (v2 + ridge)
+    return np.where(steps > 0, steps, transit)
+
+
+def node_timeline(tree: MotionTree, nodes: ArrayLike, dt: float,
+                  durations: np.ndarray | None = None,
+                  steps: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Time stamps (n,) and representatives (n, P) of a node sequence (spec 2.1).
+
+    Consecutive representatives are ``steps`` (n - 1,) apart, by default the mean of their
+    two node durations (``durations`` (M,), default ``tree.node_duration(dt)``); the first
+    is at t = 0.
+    """
+    nodes = np.asarray(nodes, dtype=np.int64)
+    if steps is None:
+        d = (tree.node_duration(dt) if durations is None else durations)[nodes]
+        steps = 0.5 * (d[1:] + d[:-1])
+    return np.r_[0.0, np.cumsum(steps)], tree.representative[nodes].copy()
+
+
+def as_search_index(source: Any, index: str = "default") -> SearchIndex:
+    """A :class:`SearchIndex` from a SearchIndex, a StoredIndex or a MotionStore."""
+    if isinstance(source, SearchIndex):
+        return source
+    if hasattr(source, "load_index"):
+        return SearchIndex.from_store(source, index)
+    if all(hasattr(source, a) for a in ("tree", "graphs", "scaler", "params")):
+        return SearchIndex.from_stored(source)
+    raise ParameterError(f"expected a MotionStore, StoredIndex or SearchIndex, got "
+                         f"{type(source).__name__}")
+
+
+def peak_jerk(traj: Trajectory) -> float:
+    """``max_k |Delta^3 y_k| / dt^3`` over a uniformly sampled trajectory (units / s^3)."""
+    dt = traj.dt
+    if dt is None or traj.n_steps < 4:
+        raise ParameterError("peak_jerk needs a uniformly sampled trajectory of >= 4 samples")
+    return float(np.max(np.linalg.norm(np.diff(traj.y, 3, axis=0), axis=1)) / dt**3)
+
+
+def join_nodes(index: SearchIndex, partial_paths: list, level: int, start: np.ndarray,
+               goal: np.ndarray, lam: float = 0.1, duration_rule: str = "velocity") -> JoinResult:
+    """Join node sequences (global ids at ``level``) into one trajectory ``start`` -> ``goal``.
+
+    The start and goal nodes are represented by ``start`` and ``goal`` themselves (the query
+    lies in them; a leaf that stopped splitting may mix frames of several clips, so its mean
+    can be far from the query), in the spirit of spec 2.1's final-frame rule. They sit at
+    the beginning and the end of their node's stay, so the first and last spacing get that
+    node's full duration rather than half of it.
+    """
+    durations = index_durations(index, level, duration_rule)
+    step_rule = {"velocity": velocity_times, "transit": transit_times}.get(duration_rule)
+    timed = [node_timeline(index.tree, p, index.dt, durations,
+                           None if step_rule is None else step_rule(index, level, p))
+             for p in partial_paths]
+    first, last = partial_paths[0], partial_paths[-1]
+    t0, x0 = timed[0]
+    x0[0] = start
+    t0[1:] += 0.5 * durations[first[0]]
+    t1, x1 = timed[-1]
+    x1[-1] = goal
+    if t1.size > 1:
+        t1[-1] += 0.5 * durations[last[-1]]
+    total = float(sum(durations[np.asarray(p)].sum() for p in partial_paths))
+    speed = max(float(np.linalg.norm(goal - start)), 1e-12) / max(total, index.dt)
+    return min_jerk_join(timed, start=start, goal=goal, dt=index.dt, lam=lam, speed=speed)
+
+
+def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, *,
+               index: str = "default", lam: float = 0.1, max_climb: int | None = None,
+               duration_rule: str = "velocity", dmp: DMP | None = None) -> tuple[Trajectory, DMP, SynthesisReport]:
+    """A new movement from ``start`` to ``goal`` built from the database (spec 2.2 steps 1-5).
+
+    Parameters
+    ----------
+    source : MotionStore, StoredIndex or SearchIndex
+        The database (a store's index ``index`` is loaded).
+    start, goal : array-like, shape (D,) or (2 D,)
+        Positions (velocity zero) or raw states ``[x, xdot]`` in the clips' units.
+    level : int, default -1
+        Target level L (negative counts from the deepest).
+    lam : float, default 0.1
+        Fidelity weight of the joining (:func:`~motorbase.database.join.min_jerk_join`),
+        lower than the join's own default 1e4: node representatives carry node-scale noise
+        (a leaf may mix frames of several clips at different phases) and ``lam = 1e4``
+        follows it -- 23x to 550x the demonstrations' peak jerk on the discovery scenario,
+        against 0.6x (median) with 0.1, which still reproduces demonstrations to 1.2 %.
+    max_climb : int, optional
+        Limit on climbing to coarser levels (``0``: level L only).
+    duration_rule : {"velocity", "transit", "dwell", "clips"}
+        How representatives are timed: ``"velocity"`` from the nodes' mean velocities
+        (:func:`~motorbase.database.search.velocity_times`), ``"transit"`` the clips' own
+        time between consecutive nodes (:func:`~motorbase.database.search.transit_times`),
+        else spacing by node durations (:func:`~motorbase.database.search.node_durations`).
+    dmp : DMP, optional
+        Unfitted template for the encoding; default ``JoinResult.to_dmp()`` (JSI preset,
+        samples / 10 kernels).
+
+    Returns
+    -------
+    trajectory : Trajectory
+        The joined trajectory, rest to rest, exactly from ``start`` to ``goal``.
+    primitive : DMP
+        The DMP fitted to it.
+    report : SynthesisReport
+
+    Raises
+    ------
+    ParameterError
+        Bad start/goal shapes or values, an empty or unknown index, or an unreachable goal
+        within ``max_climb``.
+    """
+    idx = as_search_index(source, index)
+    d = idx.scaler.n_position
+    s_a, s_b = idx.state(start), idx.state(goal)
+    x_a = np.asarray(start, dtype=float).reshape(-1)[:d]
+    x_b = np.asarray(goal, dtype=float).reshape(-1)[:d]
+    found: SearchResult = find_partial_paths(idx, None, s_a, s_b, level, max_climb)
+    joined = join_nodes(idx, found.partial_paths, found.level, x_a, x_b, lam, duration_rule)
+    traj = joined.trajectory
+    if dmp is None:
+        primitive = joined.to_dmp()
+    else:
+        params = dmp.get_params()
+        params["n_basis"] = int(min(params["n_basis"], traj.n_steps - 1))
+        primitive = type(dmp)(**params).fit(traj)
+    rollout = primitive.rollout()
+    report = SynthesisReport(
+        partial_paths=[[int(n) for n in p] for p in found.partial_paths], level=found.level,
+        found_level=found.found_level, levels_searched=list(found.levels_searched),
+        n_partial_paths=len(found.partial_paths), duration_s=traj.duration,
+        jerk_cost=joined.jerk_cost, peak_jerk=peak_jerk(traj),
+        dmp_peak_jerk=peak_jerk(rollout),
+        goal_error=float(np.linalg.norm(traj.y[-1] - x_b)),
+        dmp_goal_error=float(np.linalg.norm(rollout.y[-1] - x_b)),
+        fidelity_rmse=joined.fidelity_rmse, objective=joined.objective)
+    return traj.with_meta(name="synthesized", level=found.level,
+                          found_level=found.found_level), primitive, report

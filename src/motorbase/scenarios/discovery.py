@@ -1,0 +1,261 @@
+"""Discovery: new reaching movements found by search in a database of 30 demonstrations.
+
+Deniša & Ude 2015 (seed §2.1; spec §2.8 generator with known combinatorics). A planar
+workspace (m) has two obstacles with a gap (the *hub*) between them. ``n_starts`` start
+regions lie on the left and ``n_series x per_series`` object positions (goals) on the right.
+Demonstration ``(s, j)`` -- series s, object j -- is a rest-to-rest minimum-jerk movement
+from start region ``(per_series s + j) mod n_starts`` through the hub to goal ``(s, j)``, with
+small random perturbations (seeded). Every goal is demonstrated once, so the hub merges all
+demonstrations in the graph and the expected number of new start -> goal connections is
+``n_starts * n_goals - n_demos`` (7 x 30 - 30 = 180 for the defaults). Grouped by the goal
+series they form ``n_series`` new series of ``(n_starts - 1) * per_series`` movements.
+
+For every undemonstrated pair, :func:`~motorbase.database.synthesize.synthesize` searches the
+index, joins the partial paths and fits a DMP. A movement counts as *found* when the DMP
+rollout ends within ``goal_tolerance`` of the workspace size of its goal and neither the
+joined trajectory nor the rollout enters an obstacle.
+
+Generalisation: per start region, the movements to all goals (synthesised) form a series;
+LWR (and GPR when scikit-learn is present) is fitted with the held-out object positions
+left out and predicts them; the error is the RMSE on normalised time against the
+synthesised movement, relative to its range.
+
+Metrics: counts (``expected_new``, ``new_found``, ``new_not_found``), ``goal_error_pct_max``,
+``peak_jerk_ratio_*`` (new movement over the demonstrations' largest peak jerk; the joined
+trajectory and the DMP rollout), ``collisions``, ``reproduction_rmse_pct_max`` (demonstrated
+pairs synthesised again at the same level), ``generalisation_rmse_pct_*``, timings.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..core.trajectory import Trajectory
+from ..database.join import min_jerk_join
+from ..database.search import SearchIndex
+from ..database.synthesize import peak_jerk, synthesize
+from ..errors import ParameterError
+from ..generalize import Generalizer
+from ._base import ProgressCallback, ScenarioResult, merge_config
+
+__all__ = [
+    "DEFAULT_CONFIG",
+    "HEADLINE",
+    "SMALL_CONFIG",
+    "TITLE",
+    "collides",
+    "make_demonstrations",
+    "run",
+]
+
+TITLE = "Discovery: 30 demonstrations -> new reaching movements by database search"
+HEADLINE = ["new_found", "expected_new", "goal_error_pct_max", "peak_jerk_ratio_max",
+            "generalisation_rmse_pct_max"]
+
+DEFAULT_CONFIG: dict[str, Any] = {
+    "n_starts": 7, "n_series": 6, "per_series": 5,
+    "duration_s": 2.0, "dt": 0.01, "seed": 0,
+    "start_noise_m": 0.003, "hub_noise_m": 0.002,
+    "level": 6,                 # target level; the deepest levels hold mixed small leaves
+    "lam": 0.1,                 # joining fidelity (see synthesize)
+    "goal_tolerance": 0.01,     # fraction of the workspace size
+    "heldout": [[1, 1], [2, 3], [3, 2], [4, 1]],   # (series, object) left out per start
+    "gpr": True,
+    "figures": True,
+}
+SMALL_CONFIG: dict[str, Any] = {**DEFAULT_CONFIG, "n_starts": 4, "n_series": 2,
+                                "heldout": [[0, 2], [1, 2]], "gpr": False, "figures": False}
+
+HUB = np.array([[0.45, 0.0], [0.60, 0.0]])
+OBSTACLES = ((0.45, 0.60, 0.06, 0.5), (0.45, 0.60, -0.5, -0.06))   # x0, x1, y0, y1 (m)
+_VIA_TIMES = (0.0, 0.4, 0.6, 1.0)                                  # fractions of duration
+
+
+def _layout(cfg: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]]]:
+    """Start regions (S, 2), goals (G, 2) and the demonstrated (start, goal) pairs."""
+    n_s, n_series, per = cfg["n_starts"], cfg["n_series"], cfg["per_series"]
+    if min(n_s, n_series, per) < 1 or n_series * per < n_s:
+        raise ParameterError(f"discovery: need n_starts, n_series, per_series >= 1 and at least "
+                             f"as many goals as starts, got {n_s}, {n_series}, {per}")
+    starts = np.c_[np.zeros(n_s), np.linspace(-0.3, 0.3, n_s)]
+    rows = np.linspace(-0.25, 0.25, n_series) if n_series > 1 else np.zeros(1)
+    goals = np.array([[0.85 + 0.05 * j, rows[s]] for s in range(n_series) for j in range(per)])
+    pairs = [((per * s + j) % n_s, per * s + j) for s in range(n_series) for j in range(per)]
+    return starts, goals, pairs
+
+
+def make_demonstrations(cfg: dict[str, Any]) -> tuple[list[Trajectory], np.ndarray, np.ndarray,
+                                                       list[tuple[int, int]]]:
+    """The demonstrations, start regions, goals and demonstrated pairs of a configuration."""
+    starts, goals, pairs = _layout(cfg)
+    rng = np.random.default_rng(cfg["seed"])
+    times = np.asarray(_VIA_TIMES) * cfg["duration_s"]
+    demos = []
+    for k, (r, g) in enumerate(pairs):
+        points = np.vstack([starts[r] + rng.normal(0, cfg["start_noise_m"], 2),
+                            HUB + rng.normal(0, cfg["hub_noise_m"], HUB.shape), goals[g]])
+        traj = min_jerk_join([(times, points)], dt=cfg["dt"], lam=np.inf).trajectory
+        demos.append(traj.with_meta(name=f"demo{k}", start_region=r, goal=g, units="m"))
+    return demos, starts, goals, pairs
+
+
+def collides(y: np.ndarray) -> bool:
+    """Whether any sample of the path (T, 2) lies inside an obstacle."""
+    return any(bool(np.any((y[:, 0] > x0) & (y[:, 0] < x1) & (y[:, 1] > y0) & (y[:, 1] < y1)))
+               for x0, x1, y0, y1 in OBSTACLES)
+
+
+def _normalised_rmse(a: Trajectory, b: Trajectory) -> float:
+    s = np.linspace(0.0, 1.0, 200)
+    ya = np.column_stack([np.interp(s * a.duration, a.t - a.t[0], a.y[:, d]) for d in range(2)])
+    yb = np.column_stack([np.interp(s * b.duration, b.t - b.t[0], b.y[:, d]) for d in range(2)])
+    return float(np.sqrt(np.mean(np.sum((ya - yb) ** 2, axis=1))) / np.ptp(b.y, axis=0).max())
+
+
+def _discover(index, cfg, starts, goals, pairs, peak_demo, size, progress) -> dict[str, Any]:
+    demonstrated = set(pairs)
+    todo = [(r, g) for r in range(len(starts)) for g in range(len(goals))
+            if (r, g) not in demonstrated]
+    found: dict[tuple[int, int], Trajectory] = {}
+    rows, times = [], []
+    for i, (r, g) in enumerate(todo):
+        t0 = time.perf_counter()
+        traj, dmp, rep = synthesize(index, starts[r], goals[g], level=cfg["level"], lam=cfg["lam"])
+        times.append(time.perf_counter() - t0)
+        rollout = dmp.rollout()
+        hit = bool(collides(traj.y) or collides(rollout.y))
+        ok = rep.dmp_goal_error <= cfg["goal_tolerance"] * size and not hit
+        rows.append((rep.dmp_goal_error / size, rep.peak_jerk / peak_demo,
+                     rep.dmp_peak_jerk / peak_demo, hit, ok, rep.n_partial_paths))
+        if ok:
+            found[(r, g)] = traj
+        if progress is not None:
+            progress(i + 1, len(todo), f"start {r} -> goal {g}")
+    arr = np.array(rows, dtype=float)
+    return {"found": found, "todo": todo, "rows": arr, "times": np.array(times)}
+
+
+def _generalise(index, cfg, starts, goals, found, demos, pairs) -> dict[str, Any]:
+    per = cfg["per_series"]
+    held = {per * s + j for s, j in cfg["heldout"]}
+    methods = ["lwr"] + (["gpr"] if cfg["gpr"] and _has_sklearn() else [])
+    by_pair = dict(found)
+    for demo, pair in zip(demos, pairs):
+        by_pair[pair] = synthesize(index, starts[pair[0]], goals[pair[1]], level=cfg["level"],
+                                   lam=cfg["lam"])[0]
+    errors: dict[str, list[float]] = {m: [] for m in methods}
+    for r in range(len(starts)):
+        train = [g for g in range(len(goals)) if g not in held and (r, g) in by_pair]
+        test = [g for g in held if (r, g) in by_pair]
+        if len(train) < 3 or not test:
+            continue
+        for m in methods:
+            gen = Generalizer(m).fit(goals[train], [by_pair[(r, g)] for g in train])
+            errors[m] += [_normalised_rmse(gen.predict_trajectory(goals[g]), by_pair[(r, g)])
+                          for g in test]
+    return {m: np.array(e) for m, e in errors.items()}
+
+
+def _has_sklearn() -> bool:
+    try:
+        import sklearn  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def run(config: dict[str, Any] | None, out_dir: Path,
+        progress: ProgressCallback | None = None) -> ScenarioResult:
+    """Run the discovery scenario (module docstring); figures go to ``out_dir``."""
+    cfg = merge_config(DEFAULT_CONFIG, config, where="discovery")
+    demos, starts, goals, pairs = make_demonstrations(cfg)
+    t0 = time.perf_counter()
+    index = SearchIndex.build(demos)
+    build_s = time.perf_counter() - t0
+    peak_demo = max(peak_jerk(d) for d in demos)
+    size = float(np.linalg.norm(np.ptp(np.vstack([d.y for d in demos]), axis=0)))
+    disc = _discover(index, cfg, starts, goals, pairs, peak_demo, size, progress)
+    rows = disc["rows"]
+    repro = [_normalised_rmse(synthesize(index, d.y[0], d.y[-1], level=cfg["level"],
+                                         lam=cfg["lam"])[0], d) for d in demos]
+    gen = _generalise(index, cfg, starts, goals, disc["found"], demos, pairs)
+    metrics: dict[str, Any] = {
+        "n_demonstrations": len(demos), "n_starts": len(starts), "n_goals": len(goals),
+        "expected_new": len(disc["todo"]), "new_found": len(disc["found"]),
+        "new_not_found": len(disc["todo"]) - len(disc["found"]),
+        "new_series": int(cfg["n_series"]),
+        "level": index.tree._level(cfg["level"]), "n_levels": index.tree.n_levels,
+        "n_nodes": index.tree.n_nodes, "workspace_size_m": size,
+        "goal_error_pct_max": 100 * float(rows[:, 0].max()),
+        "goal_error_pct_median": 100 * float(np.median(rows[:, 0])),
+        "peak_jerk_demo_m_s3": peak_demo,
+        "peak_jerk_ratio_median": float(np.median(rows[:, 1])),
+        "peak_jerk_ratio_max": float(rows[:, 1].max()),
+        "dmp_peak_jerk_ratio_median": float(np.median(rows[:, 2])),
+        "dmp_peak_jerk_ratio_max": float(rows[:, 2].max()),
+        "collisions": int(rows[:, 3].sum()),
+        "partial_paths_max": int(rows[:, 5].max()),
+        "reproduction_rmse_pct_max": 100 * float(np.max(repro)),
+        "build_time_ms": 1e3 * build_s,
+        "synthesize_time_ms_median": 1e3 * float(np.median(disc["times"])),
+    }
+    for m, e in gen.items():
+        if e.size:
+            metrics[f"generalisation_rmse_pct_{m}_median"] = 100 * float(np.median(e))
+            metrics[f"generalisation_rmse_pct_{m}_max"] = 100 * float(e.max())
+    metrics["generalisation_rmse_pct_max"] = max(
+        (metrics[k] for k in metrics if k.startswith("generalisation_rmse_pct_")
+         and k.endswith("_max")), default=float("nan"))
+    figures = _figures(out_dir, demos, disc["found"], index, cfg) if cfg["figures"] else {}
+    return ScenarioResult(metrics, figures)
+
+
+def _figures(out_dir: Path, demos, found, index, cfg) -> dict[str, Path]:
+    from matplotlib.patches import Rectangle
+
+    from .. import viz
+
+    def obstacles(ax):
+        for x0, x1, y0, y1 in OBSTACLES:
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.6", alpha=0.5))
+
+    out: dict[str, Path] = {}
+    fig, axes = viz.new_figure(1, 2, size=(11, 4.5), title="Demonstrations and new movements")
+    for ax, title in zip(axes[0], ("30 demonstrations", f"{len(found)} new movements")):
+        obstacles(ax)
+        ax.set_title(title)
+    for d in demos:
+        viz.plot_path_2d(axes[0, 0], d, units="m", color=viz.PALETTE[0], lw=0.8, alpha=0.7)
+    for (r, _), traj in found.items():
+        viz.plot_path_2d(axes[0, 1], traj, units="m", color=viz.PALETTE[r % 7], lw=0.6,
+                         alpha=0.5, start_marker=False)
+    out["movements"] = viz.save_figure(fig, out_dir / "movements.png")
+    tree = index.tree
+    fig, axes = viz.new_figure(1, 2, size=(11, 4.5), title="Tree levels and a transition graph")
+    ax = axes[0, 0]
+    for lv in range(1, min(tree.n_levels, 7)):
+        nodes = tree.level_nodes(lv)
+        rep = tree.representative[nodes]
+        ax.scatter(rep[:, 0], rep[:, 1], s=4 + 60 * tree.n_frames[nodes] / tree.n_frames.max(),
+                   alpha=0.6, label=f"level {lv} ({nodes.size} nodes)")
+    ax.legend(fontsize="x-small")
+    ax.set_title("node representatives per level")
+    lv = tree._level(cfg["level"])
+    nodes = tree.level_nodes(lv)
+    pmat = index.graphs.matrix(lv).tocoo()
+    ax = axes[0, 1]
+    obstacles(ax)
+    rep = tree.representative
+    for i, j, p in zip(pmat.row, pmat.col, pmat.data):
+        if i != j and i < nodes.size and j < nodes.size:
+            a, b = rep[nodes[i]], rep[nodes[j]]
+            ax.plot([a[0], b[0]], [a[1], b[1]], color="0.3", lw=0.3 + 1.5 * p, alpha=0.7)
+    ax.scatter(rep[nodes, 0], rep[nodes, 1], s=8, color=viz.PALETTE[1], zorder=3)
+    ax.set_title(f"transition graph, level {lv}")
+    ax.set_aspect("equal", adjustable="datalim")
+    out["tree_graph"] = viz.save_figure(fig, out_dir / "tree_graph.png")
+    return out

@@ -1,0 +1,275 @@
+"""Tests of the jerk-minimal joining of partial paths (motorbase.database.join, spec 2.3)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.interpolate import BSpline, PPoly
+from scipy.optimize import LinearConstraint, minimize
+
+from motorbase import DMP, Trajectory
+from motorbase.database.join import JoinResult, jerk_cost, linear_join, min_jerk_join
+from motorbase.errors import ParameterError
+
+
+def quintic(s: np.ndarray) -> np.ndarray:
+    return 10 * s**3 - 15 * s**4 + 6 * s**5
+
+
+def demo_paths(step: int = 4) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Two pieces of a 2-D reach with a wiggle, sampled every ``step`` samples, gap between."""
+    t = np.linspace(0.0, 1.0, 101)
+    y = np.c_[quintic(t), 0.6 * np.sin(2 * np.pi * t) * np.hanning(101)]
+    return [(t[:40:step], y[:40:step]), (t[60::step], y[60::step])]
+
+
+def rest_to_rest(n: int) -> JoinResult:
+    return min_jerk_join([], start=[0.0], goal=[1.0], dt=1.0 / (n - 1), speed=1.0)
+
+
+# ----------------------------------------------------------------- analytic oracles
+def test_discrete_optimum_is_the_exact_quintic_in_the_index():
+    # Euler-Lagrange of sum (Delta^3 c)^2 with c0=c1=c2=0, c_{M-3..M-1}=1: Delta^6 c = 0,
+    # so c_k is the degree-5 polynomial through those six conditions.
+    res = rest_to_rest(201)
+    m = res.control_points.shape[0]
+    u = lambda k: (np.asarray(k, float) - (m - 1) / 2) / ((m - 1) / 2)
+    cond = np.r_[0, 1, 2, m - 3, m - 2, m - 1]
+    coef = np.linalg.solve(np.vander(u(cond), 6), [0, 0, 0, 1, 1, 1.0])
+    exact = np.vander(u(np.arange(m)), 6) @ coef
+    assert np.max(np.abs(res.control_points[:, 0] - exact)) < 1e-11
+
+
+def test_converges_to_minimum_jerk_quintic_second_order():
+    errors = []
+    for n in (101, 1001):
+        res = rest_to_rest(n)
+        s = res.trajectory.t / res.trajectory.t[-1]
+        errors.append(np.max(np.abs(res.trajectory.y[:, 0] - quintic(s))))
+    assert errors[1] < 3e-7
+    assert errors[0] / errors[1] > 90          # O(dt^2)
+    # and the exact jerk integral tends to the quintic's 720 (unit reach in 1 s)
+    assert abs(rest_to_rest(1001).jerk_cost - 720.0) / 720.0 < 1e-5
+
+
+def monomial_row(t: float, deriv: int) -> np.ndarray:
+    """d^deriv/dt^deriv of [t^5, t^4, ..., 1] at t."""
+    return np.array([np.polyder(np.poly1d(np.eye(6)[i]), deriv)(t) for i in range(6)])
+
+
+def via_point_quintics(t1: float, via: float, total: float) -> tuple[np.poly1d, np.poly1d]:
+    """Flash & Hogan 1985 minimum-jerk rest-to-rest 0 -> 1 through one via point.
+
+    Two quintics, rest at both ends, both at ``via`` at ``t1``, C4 across ``t1``.
+    """
+    a, b = np.zeros((12, 12)), np.zeros(12)
+    for i in range(3):
+        a[i, :6], a[3 + i, 6:] = monomial_row(0.0, i), monomial_row(total, i)
+    b[3] = 1.0
+    a[6, :6], a[7, 6:], b[6], b[7] = monomial_row(t1, 0), monomial_row(t1, 0), via, via
+    for i, d in enumerate((1, 2, 3, 4)):
+        a[8 + i, :6], a[8 + i, 6:] = monomial_row(t1, d), -monomial_row(t1, d)
+    coef = np.linalg.solve(a, b)
+    return np.poly1d(coef[:6]), np.poly1d(coef[6:])
+
+
+@pytest.mark.parametrize("lam", [np.inf, 1e10])
+def test_large_lambda_reproduces_minimum_jerk_via_point_solution(lam):
+    via, dt = 0.8, 1e-3
+    # one single-point partial path; gaps at speed 2: lead-in 0.4 s, lead-out 0.1 s
+    res = min_jerk_join([(np.array([0.0]), np.array([[via]]))], start=[0.0], goal=[1.0],
+                        dt=dt, lam=lam, speed=2.0)
+    assert res.timeline.intervals[0][0] == pytest.approx(0.4)
+    t = res.trajectory.t
+    p1, p2 = via_point_quintics(0.4, via, t[-1])
+    exact = np.where(t <= 0.4, p1(t), p2(t))
+    assert np.max(np.abs(res.trajectory.y[:, 0] - exact)) < 5e-5
+
+
+def test_fidelity_grows_with_lambda():
+    rmse = [min_jerk_join(demo_paths(10), lam=lam, dt=0.01).fidelity_rmse
+            for lam in (1e2, 1e4, 1e6)]
+    assert rmse[0] > rmse[1] > rmse[2]
+    assert rmse[1] < 1e-3                    # default weight follows node points closely
+
+
+# ---------------------------------------------------------------- boundary and C2
+def test_boundary_conditions_met_to_1e9():
+    res = min_jerk_join(demo_paths(), start=[-0.05, 0.02], goal=[1.03, -0.01], dt=0.005)
+    tr = res.trajectory
+    np.testing.assert_allclose(tr.y[0], [-0.05, 0.02], atol=1e-9, rtol=0)
+    np.testing.assert_allclose(tr.y[-1], [1.03, -0.01], atol=1e-9, rtol=0)
+    for arr in (tr.yd, tr.ydd):
+        np.testing.assert_allclose(arr[[0, -1]], 0.0, atol=1e-9)
+    spline = res.spline
+    np.testing.assert_allclose(spline(tr.t[[0, -1]]), tr.y[[0, -1]], atol=1e-9, rtol=0)
+    np.testing.assert_allclose(spline(tr.t[[0, -1]], 1), 0.0, atol=1e-9)
+    np.testing.assert_allclose(spline(tr.t[[0, -1]], 2), 0.0, atol=1e-7)
+
+
+def test_output_is_c2_at_every_knot():
+    res = min_jerk_join(demo_paths(), dt=0.005)
+    tr = res.trajectory
+    spline = res.spline
+    for d in range(tr.n_dims):
+        pp = PPoly.from_spline(BSpline(spline.t, spline.c[:, d], 3))
+        # left limit of piece k-1 and right limit of piece k at every interior knot
+        breaks = pp.x
+        k = np.flatnonzero((breaks > tr.t[0] + 1e-12) & (breaks < tr.t[-1] - 1e-12))
+        width = breaks[k] - breaks[k - 1]
+        for deriv in (0, 1, 2):
+            c = pp.c if deriv == 0 else pp.derivative(deriv).c
+            order = c.shape[0]
+            left = sum(c[i, k - 1] * width ** (order - 1 - i) for i in range(order))
+            right = c[order - 1, k]
+            assert np.max(np.abs(left - right)) < 1e-6 * np.abs(right).max(), (d, deriv)
+    # the Trajectory's derivatives are the spline's
+    np.testing.assert_allclose(tr.yd, res.spline(tr.t, 1), atol=1e-8 * np.abs(tr.yd).max())
+    np.testing.assert_allclose(tr.ydd, res.spline(tr.t, 2), atol=1e-8 * np.abs(tr.ydd).max())
+
+
+def test_sampled_acceleration_has_no_jumps():
+    # finite-difference acceleration changes by at most dt * max|jerk| per step (C2)
+    res = min_jerk_join(demo_paths(), dt=0.005)
+    y, dt = res.trajectory.y, res.timeline.dt
+    acc = np.diff(y, 2, axis=0) / dt**2
+    max_jerk = np.abs(res.qp.jerk_op @ res.control_points).max() / dt**3
+    assert np.abs(np.diff(acc, axis=0)).max() <= dt * max_jerk * (1 + 1e-6)
+    lin = linear_join(demo_paths(), dt=dt).y
+    lin_acc = np.diff(lin, 2, axis=0) / dt**2
+    assert np.abs(np.diff(lin_acc, axis=0)).max() > 10 * dt * max_jerk  # the baseline: 98x
+
+
+# ------------------------------------------------------------------- optimality
+def test_kkt_optimality_gradient_of_lagrangian_vanishes():
+    res = min_jerk_join(demo_paths(), dt=0.005)
+    qp, c = res.qp, res.control_points
+    grad = qp.gradient(c)                                      # (M, D)
+    e = qp.constraint_op.toarray()
+    nu = np.linalg.lstsq(e.T, grad, rcond=None)[0]
+    scale = np.abs(2 * qp.jerk_op.T @ (qp.jerk_op @ c) / qp.h**5).max()
+    assert np.abs(grad - e.T @ nu).max() < 1e-8 * scale
+    np.testing.assert_allclose(qp.constraint_op @ c, qp.constraint_rhs, atol=1e-9)
+
+
+def test_feasible_perturbations_never_lower_the_objective():
+    res = min_jerk_join(demo_paths(), dt=0.01)
+    qp, c = res.qp, res.control_points
+    null = np.linalg.svd(qp.constraint_op.toarray())[2][6:].T          # (M, M-6)
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        delta = null @ rng.normal(size=(null.shape[1], c.shape[1])) * 1e-3
+        assert qp.objective(c + delta) >= res.objective * (1 - 1e-12)
+
+
+def test_objective_at_least_as_low_as_trust_constr():
+    t = np.arange(4) * 0.1
+    paths = [(t, np.c_[0.1 + t]), (0.6 + t, np.c_[0.9 - 0.5 * t])]
+    res = min_jerk_join(paths, start=[0.0], goal=[1.0], dt=0.05)
+    qp = res.qp
+    m = qp.jerk_op.shape[1]
+    lin = linear_join(paths, start=[0.0], goal=[1.0], dt=0.05).y[:, 0]
+    x0 = np.r_[lin[0], lin, lin[-1]]
+    cons = LinearConstraint(qp.constraint_op.toarray(), qp.constraint_rhs[:, 0],
+                            qp.constraint_rhs[:, 0])
+    hess = (2 * (qp.jerk_op.T @ qp.jerk_op) / qp.h**5 + 2 * qp.lam * qp.fit_op.T @ qp.fit_op)
+    generic = minimize(lambda c: qp.objective(c), x0, jac=lambda c: qp.gradient(c).ravel(),
+                       hess=lambda c: hess.toarray(), constraints=[cons], method="trust-constr",
+                       options={"gtol": 1e-12, "xtol": 1e-14, "maxiter": 5000})
+    assert m == x0.size
+    assert res.objective <= generic.fun * (1 + 1e-9)
+
+
+def test_jerk_below_linear_join_after_the_same_dmp_fit():
+    paths = demo_paths()
+    res = min_jerk_join(paths, dt=0.005)
+    lin = linear_join(paths, dt=0.005)
+    n_basis = res.trajectory.n_steps // 10
+    ours = res.to_dmp(n_basis=n_basis).rollout()
+    base = DMP.preset("jsi", n_basis=n_basis).fit(lin).rollout()
+    assert jerk_cost(ours) < jerk_cost(base)
+    assert jerk_cost(res.trajectory) < jerk_cost(lin)
+
+
+def test_to_dmp_reproduces_joined_trajectory():
+    res = min_jerk_join(demo_paths(), dt=0.005)
+    dmp = res.to_dmp()
+    assert isinstance(dmp, DMP)
+    out = dmp.rollout()
+    span = np.ptp(res.trajectory.y, axis=0).max()
+    assert np.sqrt(np.mean((out.y - res.trajectory.y) ** 2)) < 1e-2 * span
+
+
+# -------------------------------------------------------------------- properties
+@settings(max_examples=25, deadline=None)
+@given(st.integers(1, 3), st.integers(2, 6), st.integers(0, 10_000))
+def test_random_paths_meet_boundaries_and_beat_linear_join(n_paths, n_points, seed):
+    rng = np.random.default_rng(seed)
+    paths = []
+    for _ in range(n_paths):
+        t = np.cumsum(rng.uniform(0.02, 0.05, n_points))
+        paths.append((t, rng.uniform(-1, 1, (n_points, 2))))
+    start, goal = rng.uniform(-1, 1, 2), rng.uniform(-1, 1, 2)
+    res = min_jerk_join(paths, start=start, goal=goal, dt=0.005)
+    np.testing.assert_allclose(res.trajectory.y[[0, -1]], [start, goal], atol=1e-9, rtol=0)
+    np.testing.assert_allclose(res.trajectory.yd[[0, -1]], 0.0, atol=1e-9)
+    assert np.all(np.isfinite(res.trajectory.y))
+    assert jerk_cost(res.trajectory) < jerk_cost(linear_join(paths, start, goal, dt=0.005))
+
+
+# ------------------------------------------------------------------------ timeline
+def test_gap_rule_distance_over_mean_speed_at_least_three_steps():
+    a = (np.array([0.0, 0.5]), np.array([[0.0], [1.0]]))        # speed 2
+    b = (np.array([0.0, 1.0]), np.array([[3.0], [4.0]]))        # speed 1
+    res = min_jerk_join([a, b], dt=0.01)
+    assert res.timeline.gaps[1] == pytest.approx(2.0 / 1.5)
+    c = (np.array([0.0, 1.0]), np.array([[1.0], [2.0]]))        # touches a: 3 dt minimum
+    assert min_jerk_join([a, c], dt=0.01).timeline.gaps[1] == pytest.approx(0.03)
+    assert res.timeline.gaps[0] == 0.0 and res.timeline.gaps[-1] == 0.0
+
+
+def test_accepts_trajectories():
+    t = np.linspace(0, 0.3, 31)
+    tr = Trajectory(t, np.c_[t, t**2])
+    res = min_jerk_join([tr], start=[0.0, 0.0], goal=[0.5, 0.2], dt=0.01)
+    assert res.trajectory.n_dims == 2
+
+
+# ------------------------------------------------------------------------- errors
+@pytest.mark.parametrize("kwargs, match", [
+    ({"lam": -1.0}, "lam"),
+    ({"dt": 0.0}, "dt"),
+    ({"dt": 1.0}, "at least 8"),
+    ({"start": [0.0, 0.0, 0.0]}, "start"),
+    ({"min_gap_steps": 0}, "min_gap_steps"),
+])
+def test_bad_arguments(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        min_jerk_join(demo_paths(), **kwargs)
+
+
+def test_bad_paths():
+    with pytest.raises(ParameterError, match="different dimensions"):
+        min_jerk_join([(np.arange(3.0), np.zeros((3, 2))), (np.arange(3.0), np.zeros((3, 1)))])
+    with pytest.raises(ParameterError, match="non-finite"):
+        min_jerk_join([(np.arange(3.0), np.array([[0.0], [np.nan], [1.0]]))])
+    with pytest.raises(ParameterError, match="strictly increase"):
+        min_jerk_join([(np.array([0.0, 0.0, 1.0]), np.zeros((3, 1)))])
+    with pytest.raises(ParameterError, match="start and goal"):
+        min_jerk_join([])
+    with pytest.raises(ParameterError, match="speed"):
+        min_jerk_join([], start=[0.0], goal=[1.0], dt=0.01)
+
+
+def test_overdetermined_hard_via_points_are_refused():
+    t = np.linspace(0, 1, 101)
+    with pytest.raises(ParameterError, match="hard via points"):
+        min_jerk_join([(t[:40], np.c_[t[:40]]), (t[60:], np.c_[t[60:]])], lam=np.inf, dt=0.01)
+
+
+def test_sparse_matrices_are_banded():
+    qp = min_jerk_join(demo_paths(), dt=0.01).qp
+    assert sp.issparse(qp.jerk_op) and qp.jerk_op.nnz == 4 * qp.jerk_op.shape[0]

@@ -1,0 +1,278 @@
+"""MotionStore: exact round trips, transactions, concurrent readers, crashes, bad files."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from motorbase import Trajectory
+from motorbase.database import MotionStore, _schema, build_index, frame_states
+from motorbase.errors import ParameterError, SerializationError, TrajectoryError
+
+
+def reach(seed: int, n_dims: int = 2, n_steps: int = 60, dt: float = 0.01) -> Trajectory:
+    rng = np.random.default_rng(seed)
+    t = dt * np.arange(n_steps)
+    s = t / t[-1]
+    profile = 10 * s**3 - 15 * s**4 + 6 * s**5
+    y = rng.normal(size=n_dims) + np.outer(profile, rng.normal(size=n_dims))
+    return Trajectory(t, y, meta={"name": f"reach{seed}", "units": "m", "seed": seed})
+
+
+def digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def content(path: Path) -> str:
+    """Every row of every table, as SQL text (independent of WAL checkpoints)."""
+    con = sqlite3.connect(path)
+    try:
+        return "\n".join(con.iterdump())
+    finally:
+        con.close()
+
+
+@pytest.fixture
+def db(tmp_path: Path) -> Path:
+    return tmp_path / "motion.db"
+
+
+# ------------------------------------------------------------------ round trips
+def test_round_trip_is_exact_and_survives_reopen(db):
+    t = np.cumsum(np.r_[0.0, np.random.default_rng(1).uniform(0.01, 0.02, 49)])  # non-uniform
+    y = np.random.default_rng(2).normal(size=(50, 3))
+    traj = Trajectory(t, y, meta={"name": "odd", "units": "rad", "tags": [1, 2]})
+    with MotionStore(db) as store:
+        cid = store.add_clip(traj, kind="demo", labels={"series": 2}, query=np.array([0.5, -1.0]))
+        assert store.get_clip(cid) == traj  # t, y, yd, ydd and meta bit-exact
+    with MotionStore(db) as store:
+        back = store.get_clip(cid)
+        assert back == traj and back.dt is None
+        info = store.clip_info(cid)
+        assert (info.name, info.kind, info.units, info.n_steps, info.n_dims) == ("odd", "demo",
+                                                                                 "rad", 50, 3)
+        assert info.labels == {"series": 2} and info.query == [0.5, -1.0] and info.dt is None
+        assert store.count_frames() == 50 and store.count_frames("other") == 0
+        assert store.schema_version == _schema.SCHEMA_VERSION
+
+
+@settings(max_examples=25, deadline=None)
+@given(n=st.integers(2, 40), d=st.integers(1, 5), seed=st.integers(0, 10**6),
+       scale=st.sampled_from([1e-300, 1e-8, 1.0, 1e12, 1e300]))
+def test_round_trip_property(n, d, seed, scale):
+    rng = np.random.default_rng(seed)
+    traj = Trajectory(np.cumsum(rng.uniform(0.1, 1.0, n)), scale * rng.normal(size=(n, d)),
+                      yd=scale * rng.normal(size=(n, d)), ydd=rng.normal(size=(n, d)))
+    store = MotionStore(":memory:")
+    assert store.get_clip(store.add_clip(traj)) == traj
+
+
+def test_clips_listing_remove_and_unknown_ids(db):
+    store = MotionStore(db)
+    ids = store.add_clips([reach(i) for i in range(3)], kind="demonstration")
+    store.add_clip(reach(9), kind="synthesized")
+    assert [c.id for c in store.clips("demonstration")] == ids and len(store) == 4
+    store.remove(ids[1])
+    assert [c.id for c in store.clips()] == [ids[0], ids[2], ids[2] + 1]
+    for bad in (ids[1], 999):
+        with pytest.raises(ParameterError, match="no clip with id"):
+            store.get_clip(bad)
+    with pytest.raises(ParameterError, match="Trajectory"):
+        store.add_clip(np.zeros((5, 2)))  # type: ignore[arg-type]
+
+
+def test_groups_keep_synchronised_agents(db):
+    store = MotionStore(db)
+    gid, (a, b) = store.add_recording([reach(1), reach(2)], ["passer", "receiver"], name="hand1")
+    (group,) = store.groups()
+    assert group.id == gid and group.members == ((a, "passer"), (b, "receiver"))
+    assert store.clip_info(b).groups == ((gid, "receiver"),)
+    assert store.clip_info(a).name == "hand1/passer"
+    before = store.count_clips()
+    with pytest.raises(ParameterError, match="not in sync"):
+        store.add_recording([reach(1, n_steps=60), reach(2, n_steps=61)], name="bad")
+    assert store.count_clips() == before and len(store.groups()) == 1  # nothing half-written
+    with pytest.raises(ParameterError, match="distinct roles"):
+        store.add_group([a, b], ["x", "x"])
+
+
+# ----------------------------------------------------------------- transactions
+def test_exception_mid_batch_leaves_store_unchanged(db):
+    store = MotionStore(db)
+    store.add_clip(reach(0))
+    before = content(db)
+    with pytest.raises(ParameterError, match="JSON"):
+        store.add_clips([reach(1), reach(2), reach(3)], labels=[{}, {}, {"bad": object()}])
+    with pytest.raises(RuntimeError), store.transaction():
+        store.add_clip(reach(4))
+        store.add_clip(reach(5))
+        raise RuntimeError("power cut")
+    assert store.count_clips() == 1 and [c.name for c in store.clips()] == ["reach0"]
+    store.close()
+    assert content(db) == before
+
+
+def test_nested_transaction_rolls_back_inner_block_only(db):
+    store = MotionStore(db)
+    with store.transaction():
+        store.add_clip(reach(0))
+        with pytest.raises(KeyError), store.transaction():
+            store.add_clip(reach(1))
+            raise KeyError("inner")
+        store.add_clip(reach(2))
+    assert [c.name for c in store.clips()] == ["reach0", "reach2"]
+
+
+KILLED_IMPORT = textwrap.dedent("""
+    import sys, time
+    from pathlib import Path
+    import numpy as np
+    from motorbase import Trajectory
+    from motorbase.database import MotionStore
+    store = MotionStore(sys.argv[1])
+    t = np.linspace(0, 1, 200)
+    with store.transaction():
+        for i in range(100000):
+            store.add_clip(Trajectory(t, np.c_[t, t * i]), f"partial{i}")
+            if i == 20:
+                Path(sys.argv[2]).write_text("halfway")
+            if i > 20:
+                time.sleep(0.01)
+""")
+
+
+def test_killed_import_leaves_no_partial_clip(db, tmp_path):
+    with MotionStore(db) as store:
+        store.add_clip(reach(0), "kept")
+    flag = tmp_path / "flag"
+    proc = subprocess.Popen([sys.executable, "-c", KILLED_IMPORT, str(db), str(flag)])
+    try:
+        deadline = time.monotonic() + 60
+        while not flag.exists():
+            assert proc.poll() is None, "import process ended early"
+            assert time.monotonic() < deadline, "import process never got halfway"
+            time.sleep(0.02)
+        with MotionStore(db, readonly=True) as reader:  # a reader is not blocked meanwhile
+            assert reader.count_clips() == 1
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait(10)
+    assert proc.returncode == -signal.SIGKILL
+    with MotionStore(db) as store:
+        assert [c.name for c in store.clips()] == ["kept"]
+        assert store._conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+        assert store.count_frames() == 60
+        store.add_clip(reach(1), "after")  # still writable
+        assert store.count_clips() == 2
+
+
+def test_concurrent_reader_during_write(db):
+    writer = MotionStore(db)
+    first = writer.add_clip(reach(0))
+    reader = MotionStore(db)
+    ro = MotionStore(db, readonly=True)
+    with writer.transaction():
+        writer.add_clip(reach(1))
+        writer.add_clip(reach(2))
+        for r in (reader, ro):  # readers see the last committed state, without waiting
+            assert r.count_clips() == 1
+            assert r.get_clip(first) == reach(0)
+    assert reader.count_clips() == 3 and ro.count_clips() == 3
+    with pytest.raises(ParameterError, match="read-only"):
+        ro.add_clip(reach(3))
+
+
+# -------------------------------------------------------------------- bad files
+def test_garbage_file_gives_clear_error_and_is_not_touched(tmp_path):
+    bad = tmp_path / "garbage.db"
+    bad.write_bytes(np.random.default_rng(0).bytes(5000))
+    before = digest(bad)
+    with pytest.raises(SerializationError, match="not a motorbase store"):
+        MotionStore(bad)
+    assert digest(bad) == before
+
+
+def test_corrupted_pages_give_serialization_error(db):
+    with MotionStore(db) as store:
+        store.add_clips([reach(i, n_steps=400) for i in range(5)])
+    data = bytearray(db.read_bytes())
+    data[4096:] = b"\xa5" * (len(data) - 4096)  # every page after the first is garbage
+    db.write_bytes(bytes(data))
+    with pytest.raises(SerializationError, match="corrupt"), MotionStore(db) as store:
+        store.clips()
+        store.get_clip(1)
+
+
+def test_other_sqlite_database_is_refused(tmp_path):
+    other = tmp_path / "other.db"
+    con = sqlite3.connect(other)
+    con.execute("CREATE TABLE x (a)")
+    con.commit()
+    con.close()
+    with pytest.raises(SerializationError, match="not a motorbase store"):
+        MotionStore(other)
+
+
+def test_store_from_newer_schema_is_refused_and_not_written(db):
+    MotionStore(db).close()
+    con = sqlite3.connect(db)
+    con.execute(f"PRAGMA user_version = {_schema.SCHEMA_VERSION + 1}")
+    con.close()
+    before = digest(db)
+    with pytest.raises(SerializationError, match="newer than this motorbase"):
+        MotionStore(db)
+    assert digest(db) == before
+    with pytest.raises(ParameterError, match="read-only"):
+        MotionStore(db.with_name("missing.db"), readonly=True)
+
+
+# ----------------------------------------------------------------------- indexes
+def test_index_round_trip_and_protection(db, monkeypatch):
+    monkeypatch.setattr(_schema, "CHUNK_BYTES", 1000)  # force multi-chunk arrays
+    store = MotionStore(db)
+    ids = store.add_clips([reach(i) for i in range(4)])
+    saved = build_index(store, "main", epsilon=0.05, max_depth=6)
+    loaded = store.load_index("main")
+    for key, arr in saved.tree.to_arrays().items():
+        assert np.array_equal(arr, loaded.tree.to_arrays()[key]) and arr.dtype == \
+            loaded.tree.to_arrays()[key].dtype
+    for lv in range(loaded.graphs.n_levels):
+        assert (loaded.graphs.counts[lv] != saved.graphs.counts[lv]).nnz == 0
+    assert loaded.clip_ids == tuple(ids) and loaded.params["dt"] == pytest.approx(0.01)
+    assert loaded.tree.params["max_depth"] == 6
+    frames = frame_states(store.get_clips(ids))
+    np.testing.assert_array_equal(loaded.scaler.transform(np.hstack(
+        [reach(0).y, reach(0).yd])), frames.states[:60])
+    assert store.indexes() == ["main"]
+    with pytest.raises(ParameterError, match="used by index"):
+        store.remove(ids[0])
+    store.remove(ids[0], force=True)
+    assert store.indexes() == []
+    with pytest.raises(ParameterError, match="no index named 'main'"):
+        store.load_index("main")
+
+
+def test_empty_store_and_mixed_dimensions_write_nothing(db):
+    store = MotionStore(db)
+    with pytest.raises(ParameterError, match="holds no clips"):
+        build_index(store)
+    assert store.count_frames() == 0 and store.clips() == []
+    store.add_clip(reach(0, n_dims=2))
+    store.add_clip(reach(1, n_dims=3))
+    with pytest.raises(TrajectoryError, match="different dimension"):
+        build_index(store)
+    assert store.indexes() == []
+    with pytest.raises(TrajectoryError, match="different sampling steps"):
+        frame_states([reach(0), reach(1, dt=0.02)])
