@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/bench_dmp.py            # full run, writes benchmarks/RESULTS.md
+    python benchmarks/bench_dmp.py            # full run, writes benchmarks/RESULTS_dmp.md
     python benchmarks/bench_dmp.py --quick    # fewer repeats, writes nothing by default
 
 Workload A -- one synthetic 7-D demonstration (1000 samples, dt = 1 ms,
@@ -46,7 +46,7 @@ import numpy as np
 import peers
 
 HERE = Path(__file__).resolve().parent
-RESULTS_PATH = HERE / "RESULTS.md"
+RESULTS_PATH = HERE / "RESULTS_dmp.md"
 MOTORBASE = "motorbase"
 MOTORBASE_COLD = "motorbase (cold caches)"
 N_BASIS = 50
