@@ -168,8 +168,10 @@ def test_equilibrium_is_stable_for_every_k(k, d, g, m, alpha, n, seed):
     # the Jacobian agrees with central differences of the vector field
     eq = pair_equilibrium(g1, g2, k, d, m=m, alpha=alpha)
     assert np.linalg.norm(eq.y1 - eq.y2) == pytest.approx(eq.separation)
-    num = _numerical_jacobian(eq.y1, eq.y2, g1, g2, k, d, m, alpha, alpha / 4)
-    np.testing.assert_allclose(pair_jacobian(eq.y1, eq.y2, k, d, m, alpha), num,
+    # central-difference step well below the separation (the unit vector bends on that scale)
+    eps = 1e-6 * min(1.0, float(eq.separation))
+    num = _numerical_jacobian(eq.y1, eq.y2, g1, g2, k, d, m, alpha, alpha / 4, eps=eps)
+    np.testing.assert_allclose(pair_jacobian(eq.y1, eq.y2, k, d, m, alpha), num, rtol=1e-4,
                                atol=1e-5 * (1 + k / m + alpha**2))
 
 

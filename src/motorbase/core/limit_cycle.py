@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
+from .validation import as_positive
 
 __all__ = ["LimitCycle", "RADIAL_LAWS", "SETTLING_FACTOR"]
 
@@ -36,15 +37,6 @@ RADIAL_LAWS = ("hopf", "linear")
 #: ``t_settle = SETTLING_FACTOR * tau / gamma`` (see module docstring).
 SETTLING_FACTOR = 8.0
 
-
-def _positive(value: float, name: str) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
-    if not np.isfinite(value) or value <= 0.0:
-        raise ParameterError(f"{name} must be positive and finite, got {value!r}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -63,7 +55,7 @@ class LimitCycle:
     radial: str = "hopf"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "gamma", _positive(self.gamma, "gamma"))
+        object.__setattr__(self, "gamma", as_positive(self.gamma, "gamma"))
         if self.radial not in RADIAL_LAWS:
             raise ParameterError(f"radial must be one of {RADIAL_LAWS}, got {self.radial!r}")
 
@@ -174,6 +166,6 @@ class LimitCycle:
         Hopf (spec section 4.2 step 3): ``gamma = tau/(2 t) ln((1/rho0^2 - 1)/(1/rho_reach^2 - 1))``;
         linear: ``gamma = tau/t ln((1 - rho0)/(1 - rho_reach))``.
         """
-        t_reach = _positive(t_reach, "t_reach")
+        t_reach = as_positive(t_reach, "t_reach")
         unit = LimitCycle(1.0, radial)
         return unit.time_to_radius(rho0, rho_reach, tau) / t_reach

@@ -38,17 +38,11 @@ from scipy.linalg import expm
 from scipy.signal import lfilter
 
 from ..errors import ParameterError
+from .validation import as_positive
 
 __all__ = ["SpringDamperDiscretization", "HOLDS", "discretize", "van_loan_chain"]
 
 HOLDS = ("cubic", "linear")
-
-
-def _check_positive(value: float, name: str) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
-        raise ParameterError(f"{name} must be a positive finite number, got {value!r}")
-    return value
 
 
 def van_loan_chain(a_h: np.ndarray, b_h: np.ndarray, order: int) -> list[np.ndarray]:
@@ -101,7 +95,7 @@ class SpringDamperDiscretization:
 
     def __post_init__(self) -> None:
         for name in ("alpha", "beta", "tau", "dt"):
-            _check_positive(getattr(self, name), name)
+            as_positive(getattr(self, name), name)
         if self.hold not in HOLDS:
             raise ParameterError(f"hold must be one of {HOLDS}, got {self.hold!r}")
         h = self.dt

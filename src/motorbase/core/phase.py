@@ -19,15 +19,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
+from .validation import as_positive
 
 __all__ = ["ExponentialPhase", "LinearPhase", "SigmoidGate"]
 
-
-def _positive(value: float, name: str) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
-        raise ParameterError(f"{name} must be a positive finite number, got {value!r}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -48,7 +43,7 @@ class ExponentialPhase:
     alpha_x: float = float(np.log(100.0))
 
     def __post_init__(self) -> None:
-        _positive(self.alpha_x, "alpha_x")
+        as_positive(self.alpha_x, "alpha_x")
 
     @classmethod
     def from_end(cls, x_end: float) -> "ExponentialPhase":
@@ -110,14 +105,14 @@ class SigmoidGate:
     v_max: float = 1.0 + 1e-6
 
     def __post_init__(self) -> None:
-        _positive(self.alpha_v, "alpha_v")
+        as_positive(self.alpha_v, "alpha_v")
         if not np.isfinite(self.v_max) or self.v_max <= 1.0:
             raise ParameterError(f"v_max must be finite and > 1, got {self.v_max!r}")
 
     @classmethod
     def from_end_value(cls, v_end: float = 0.1, headroom: float = 1e-6) -> "SigmoidGate":
         """Gate with ``v(tau) = v_end`` and ``v_max = 1 + headroom`` (dmpbbo's parameterisation)."""
-        v_max = 1.0 + _positive(headroom, "headroom")
+        v_max = 1.0 + as_positive(headroom, "headroom")
         if not 0.0 < v_end < 1.0:
             raise ParameterError(f"v_end must lie in (0, 1), got {v_end!r}")
         alpha_v = np.log((v_max / v_end - 1.0) / (v_max - 1.0))

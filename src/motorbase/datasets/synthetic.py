@@ -18,20 +18,12 @@ from numpy.typing import ArrayLike
 
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
+from ..core.validation import as_positive
 
 __all__ = ["minimum_jerk", "sinusoid", "workload_a_demo", "add_noise", "uniform_grid"]
 
 _GRID_RTOL = 1e-6
 
-
-def _positive(value: float, name: str) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
-    if not np.isfinite(value) or value <= 0.0:
-        raise ParameterError(f"{name} must be positive and finite, got {value!r}")
-    return value
 
 
 def _vector(value: ArrayLike, name: str) -> np.ndarray:
@@ -66,8 +58,8 @@ def uniform_grid(duration: float, dt: float) -> np.ndarray:
     -------
     ndarray, shape (n + 1,)
     """
-    duration = _positive(duration, "duration")
-    dt = _positive(dt, "dt")
+    duration = as_positive(duration, "duration")
+    dt = as_positive(dt, "dt")
     steps = duration / dt
     n = round(steps)
     if n < 1 or abs(steps - n) > _GRID_RTOL * max(steps, 1.0):
@@ -137,7 +129,7 @@ def sinusoid(amplitude: ArrayLike, frequency: float, duration: float, dt: float,
     """
     amp, off, ph = _broadcast(amplitude=_vector(amplitude, "amplitude"),
                               offset=_vector(offset, "offset"), phase=_vector(phase, "phase"))
-    omega = 2.0 * np.pi * _positive(frequency, "frequency")
+    omega = 2.0 * np.pi * as_positive(frequency, "frequency")
     t = uniform_grid(duration, dt)
     arg = omega * t[:, None] + ph
     y = off + amp * np.sin(arg)
@@ -182,7 +174,7 @@ def workload_a_demo(n_steps: int = 1000, dt: float = 1e-3, n_dims: int = 7,
     for name, value, low in (("n_steps", n_steps, 3), ("n_dims", n_dims, 1)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
             raise ParameterError(f"{name} must be an integer >= {low}, got {value!r}")
-    dt = _positive(dt, "dt")
+    dt = as_positive(dt, "dt")
     rng = np.random.default_rng(seed)
     t = np.arange(n_steps) * dt
     span = t[-1]

@@ -6,42 +6,15 @@ import inspect
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
-import numpy as np
-from numpy.typing import ArrayLike
 
 from ..core.serialization import check_header, read_json, write_json_atomic
+from ..core.validation import as_positive, as_vector
 from ..errors import NotFittedError, ParameterError, SerializationError
 
 __all__ = ["Primitive", "as_vector", "as_positive", "load_primitive", "PRIMITIVE_FORMAT"]
 
 PRIMITIVE_FORMAT = "motorbase.primitive"
 P = TypeVar("P", bound="Primitive")
-
-
-def as_vector(value: ArrayLike, n_dims: int, name: str) -> np.ndarray:
-    """A finite float vector of shape ``(n_dims,)`` (a scalar is broadcast)."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be numeric, got {value!r}") from None
-    if arr.ndim == 0:
-        arr = np.full(n_dims, float(arr))
-    if arr.shape != (n_dims,):
-        raise ParameterError(f"{name} must have shape ({n_dims},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} contains non-finite values: {arr}")
-    return arr.copy()
-
-
-def as_positive(value: Any, name: str) -> float:
-    """A positive finite float, else ``ParameterError`` naming ``name``."""
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
-    if not np.isfinite(value) or value <= 0.0:
-        raise ParameterError(f"{name} must be positive and finite, got {value!r}")
-    return value
 
 
 class Primitive:

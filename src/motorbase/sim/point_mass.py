@@ -27,13 +27,14 @@ first-order accurate at a switch. Every operation is vectorised over a batch of 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.linalg import expm
 
 from ..errors import ParameterError
+from ..core.validation import as_positive
 
 __all__ = ["Surface", "BoxSpring", "PointMassArms", "PointMassRecord", "Correction"]
 
@@ -41,15 +42,6 @@ Correction = Callable[..., "tuple[np.ndarray, np.ndarray] | None"]
 """``correction(k, position, velocity, contact_force, box_force) -> (dp, dv)``: reference offsets
 (B, A, D) for sample k+1 from the sample-k state and forces, or ``None`` to stop after sample k."""
 
-
-def _positive(value: Any, name: str) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
-    if not np.isfinite(value) or value <= 0:
-        raise ParameterError(f"{name} must be positive and finite, got {value!r}")
-    return value
 
 
 def _vector(value: ArrayLike, name: str) -> np.ndarray:
@@ -80,7 +72,7 @@ class Surface:
                                  f"{point.shape}, got {self.normal!r}")
         object.__setattr__(self, "point", point)
         object.__setattr__(self, "normal", normal / norm)
-        object.__setattr__(self, "stiffness", _positive(self.stiffness, "Surface.stiffness"))
+        object.__setattr__(self, "stiffness", as_positive(self.stiffness, "Surface.stiffness"))
         if self.arms is not None:
             object.__setattr__(self, "arms", tuple(int(a) for a in self.arms))
 
@@ -100,7 +92,7 @@ class BoxSpring:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "rest", _vector(self.rest, "BoxSpring.rest"))
-        object.__setattr__(self, "stiffness", _positive(self.stiffness, "BoxSpring.stiffness"))
+        object.__setattr__(self, "stiffness", as_positive(self.stiffness, "BoxSpring.stiffness"))
         if not np.isfinite(self.damping) or self.damping < 0:
             raise ParameterError(f"BoxSpring.damping must be >= 0, got {self.damping!r}")
         a, b = (int(i) for i in self.arms)
@@ -187,11 +179,11 @@ class PointMassArms:
         if int(n_arms) < 1 or int(n_dims) < 1:
             raise ParameterError(f"n_arms and n_dims must be >= 1, got {n_arms}, {n_dims}")
         self.n_arms, self.n_dims = int(n_arms), int(n_dims)
-        self.mass = _positive(mass, "mass")
-        self.stiffness = _positive(stiffness, "stiffness")
+        self.mass = as_positive(mass, "mass")
+        self.stiffness = as_positive(stiffness, "stiffness")
         self.damping = (2.0 * np.sqrt(self.stiffness * self.mass) if damping is None
-                        else _positive(damping, "damping"))
-        self.dt = _positive(dt, "dt")
+                        else as_positive(damping, "damping"))
+        self.dt = as_positive(dt, "dt")
         self.surfaces = tuple(surfaces)
         for s in self.surfaces:
             if not isinstance(s, Surface) or s.point.size != self.n_dims:
