@@ -1,10 +1,11 @@
-"""Benchmark the motion database build: frame states, MotionTree, TransitionGraphs, store I/O.
+"""Benchmark the motion database: build (states, tree, graphs, store I/O) and ``synthesize``.
 
 Usage::
 
     python benchmarks/bench_database.py          # 1e4, 1e5, 1e6 frames; writes RESULTS_database.md
     python benchmarks/bench_database.py --quick  # 1e4, 1e5 only; writes nothing by default
     python benchmarks/bench_database.py --sizes 10000 300000 --results /tmp/r.md
+    python benchmarks/bench_database.py --sizes --synth-sizes 100000   # synthesis only
 
 Workload: K clips of T = 1000 frames each (K = N / 1000), 7-D positions, so the states
 ``[x; xdot]`` are 14-D. Clip k is a minimum-jerk reach between two random points plus a
@@ -18,6 +19,16 @@ index to a SQLite store and loading it back; peak resident memory of the child
 (``resource.getrusage(...).ru_maxrss``) after the build, and the peak of Python/numpy
 allocations during the PCA build alone (``tracemalloc``). The target is tree + graphs over
 1e6 frames in at most 60 s and 2 GB on a 2-core machine.
+
+Synthesis (``--synth-sizes``, default 1e5 frames): the clips go into a store,
+``build_index`` (default parameters) indexes them, and ``synthesize`` runs warm on 30
+random queries (start of clip a -> end of clip b, ``default_rng(1)``) after one cold call
+(the DMP caches are emptied before every call, so no fit design is reused);
+reported: median / 90th percentile / max wall time of the whole call, the median of its
+stages (search, join, DMP fit, report rollout), the result lengths and goal errors. Twice,
+each in a fresh child: with BLAS limited to one thread (``OPENBLAS_NUM_THREADS=1``, the
+convention of the other benchmarks here) and with the BLAS threads the environment gives.
+The target is ``synthesize`` on a 1e5-frame database in at most 100 ms.
 """
 
 from __future__ import annotations
@@ -114,6 +125,99 @@ def run_one(n_frames: int, tmp: Path) -> dict:
             "rss_total_mb": rss_mb(), "traced_peak_mb": traced_peak, "db_mb": db_mb}
 
 
+SYNTH_QUERIES = 30
+BLAS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def run_synth(n_frames: int, tmp: Path) -> dict:
+    """Time ``synthesize`` on a store of ``n_frames`` frames (called in a child process)."""
+    from motorbase.database import MotionStore, SearchIndex, build_index
+    from motorbase.database.search import find_partial_paths
+    from motorbase.database.synthesize import join_nodes, synthesize
+    from motorbase.primitives.dmp import clear_caches
+
+    clips = make_clips(n_frames)
+    with MotionStore(tmp / "synth.db") as store:
+        store.add_clips(clips)
+        t0 = time.perf_counter()
+        build_index(store)
+        t_build = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        index = SearchIndex.from_store(store)
+        t_load = time.perf_counter() - t0
+    rng = np.random.default_rng(1)
+    pairs = [(int(a), int(b)) for a, b in rng.integers(0, len(clips), (SYNTH_QUERIES + 1, 2))]
+    queries = [(clips[a].y[0], clips[b].y[-1]) for a, b in pairs]
+    t0 = time.perf_counter()
+    synthesize(index, *queries[0])
+    t_cold = time.perf_counter() - t0
+    total, stages, lengths, errors, levels = [], [], [], [], []
+    for start, goal in queries[1:]:
+        clear_caches()           # no fit design or discretisation left from an earlier call
+        t0 = time.perf_counter()
+        traj, dmp, rep = synthesize(index, start, goal)
+        total.append(time.perf_counter() - t0)
+        lengths.append(traj.n_steps)
+        errors.append((rep.goal_error, rep.dmp_goal_error))
+        levels.append((rep.found_level, rep.n_partial_paths, dmp.n_basis))
+        clear_caches()
+        marks = [time.perf_counter()]            # the same stages, timed one by one
+        found = find_partial_paths(index, None, index.state(start), index.state(goal))
+        marks.append(time.perf_counter())
+        joined = join_nodes(index, found.partial_paths, found.level, start, goal)
+        marks.append(time.perf_counter())
+        prim = joined.to_dmp()
+        marks.append(time.perf_counter())
+        prim.rollout()
+        marks.append(time.perf_counter())
+        stages.append(np.diff(marks))
+    total_ms, stages_ms = 1e3 * np.array(total), 1e3 * np.median(stages, axis=0)
+    errors, levels = np.array(errors), np.array(levels)
+    return {"n_frames": int(index.tree.n_frames_total), "nodes": index.tree.n_nodes,
+            "levels": index.tree.n_levels, "t_build": t_build, "t_load": t_load,
+            "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS", "default"),
+            "cold_ms": 1e3 * t_cold, "median_ms": float(np.median(total_ms)),
+            "p90_ms": float(np.percentile(total_ms, 90)), "max_ms": float(total_ms.max()),
+            "stages_ms": [float(v) for v in stages_ms],
+            "samples_median": int(np.median(lengths)), "samples_max": int(max(lengths)),
+            "n_basis_median": float(np.median(levels[:, 2])),
+            "partial_paths_max": int(levels[:, 1].max()),
+            "goal_error_max": float(errors[:, 0].max()),
+            "dmp_goal_error_max": float(errors[:, 1].max()),
+            "load": " / ".join(f"{v:.2f}" for v in os.getloadavg())}
+
+
+def run_synth_child(n_frames: int, one_thread: bool) -> dict:
+    env = dict(os.environ)
+    for var in BLAS_VARS:
+        if one_thread:
+            env[var] = "1"
+        else:
+            env.pop(var, None)
+    out = subprocess.run([sys.executable, __file__, "--synth-child", str(n_frames)], env=env,
+                         capture_output=True, text=True, check=False)
+    if out.returncode != 0:
+        sys.exit(f"synthesize over {n_frames} frames failed:\n{out.stderr}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def synth_table(rows: list[dict]) -> str:
+    head = ("| frames | BLAS threads | nodes / levels | synthesize median [ms] | p90 [ms] | "
+            "max [ms] | cold [ms] | search / join / DMP fit / rollout, median [ms] | "
+            "result samples median / max | kernels median | goal error max, joined / DMP | "
+            "load avg 1/5/15 |")
+    lines = [head, "|" + "---|" * 12]
+    for r in rows:
+        st = " / ".join(f"{v:.1f}" for v in r["stages_ms"])
+        lines.append(
+            f"| {r['n_frames']:,} | {r['blas_threads']} | {r['nodes']:,} / {r['levels']} | "
+            f"{r['median_ms']:.1f} | {r['p90_ms']:.1f} | {r['max_ms']:.1f} | "
+            f"{r['cold_ms']:.1f} | {st} | {r['samples_median']:,} / {r['samples_max']:,} | "
+            f"{r['n_basis_median']:.0f} | {r['goal_error_max']:.1e} / "
+            f"{r['dmp_goal_error_max']:.1e} | {r['load']} |")
+    return "\n".join(lines)
+
+
 def run_child(n_frames: int) -> dict:
     out = subprocess.run([sys.executable, __file__, "--child", str(n_frames)],
                          capture_output=True, text=True, check=False)
@@ -146,10 +250,16 @@ def growth(rows: list[dict]) -> str:
         exponent = np.log(ratio) / np.log(b["n_frames"] / a["n_frames"])
         out.append(f"- {a['n_frames']:,} -> {b['n_frames']:,} frames: tree + graphs time x "
                    f"{ratio:.1f} (local exponent {exponent:.2f}; 1.0 = linear)")
+    if len(rows) > 2:
+        a, b = rows[0], rows[-1]
+        ratio = (b["t_tree"] + b["t_graphs"]) / (a["t_tree"] + a["t_graphs"])
+        exponent = np.log(ratio) / np.log(b["n_frames"] / a["n_frames"])
+        out.append(f"- overall {a['n_frames']:,} -> {b['n_frames']:,} frames: x {ratio:.0f} "
+                   f"(mean exponent {exponent:.2f})")
     return "\n".join(out)
 
 
-def report(rows: list[dict]) -> str:
+def report(rows: list[dict], synth: list[dict] | None = None) -> str:
     from motorbase import __version__
 
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=HERE, text=True,
@@ -164,7 +274,7 @@ def report(rows: list[dict]) -> str:
                f"{r['rss_build_mb']:.0f} MB (<= 2048 MB: "
                f"{'met' if r['rss_build_mb'] <= 2048 else 'NOT met'})" for r in big]
     lines = [
-        "# Motion database build benchmark", "",
+        "# Motion database benchmark: build and synthesize", "",
         f"- **date**: {_dt.datetime.now(_dt.timezone.utc):%Y-%m-%d %H:%M} UTC",
         f"- **cpu**: {cpu}, **cores**: {os.cpu_count()}",
         (f"- **python**: {platform.python_version()}, **numpy**: {np.__version__}, "
@@ -172,7 +282,7 @@ def report(rows: list[dict]) -> str:
          f"({commit})"),
         (f"- **load average at the end (1/5/15 min)**: {load} (the machine is shared; "
          "other work running at the same time slows every row)"),
-        *verdict, "",
+        *verdict, *synth_verdict(synth or []), "",
         ("Workload: 1000-frame clips of 7-D minimum-jerk reaches with a windowed "
          "sinusoid, 1 ms steps; states [x; xdot] (14-D), block z-scored. Default tree "
          "parameters (epsilon 0.01, min_frames 2 S = 28, max_depth 20). Each size in a "
@@ -181,21 +291,50 @@ def report(rows: list[dict]) -> str:
         ("Peak RSS is the whole child process (interpreter, the clips, the states, the "
          "tree and graphs); the tracemalloc peak counts only allocations during the PCA "
          "tree build. Rerun: `python benchmarks/bench_database.py`."), ""]
+    if synth:
+        lines += [
+            "## synthesize", "",
+            (f"`synthesize(index, start, goal)` with its defaults (deepest level, lam 0.1, "
+             f"velocity timing, JSI DMP) on a store built by `build_index` with default "
+             f"parameters; {SYNTH_QUERIES} warm random queries (start of clip a -> end of "
+             "clip b) after one cold call, each child process fresh. Stages: "
+             "`find_partial_paths`, `join_nodes` (jerk-minimal QP), `JoinResult.to_dmp` "
+             "(fit on 10 samples per kernel) and the report's rollout at the database step. "
+             "Target: <= 100 ms on a 1e5-frame database."), "",
+            synth_table(synth), "",
+            ("BLAS threads 'default' is OpenBLAS's own choice (2 here). On this shared "
+             "2-core machine, with other jobs running, OpenBLAS's threads wait for a busy "
+             "core on every small matrix operation (a 6x6 `expm` in the DMP's exact "
+             "discretisation took 8 ms instead of 0.02 ms), so the 1-thread rows are the "
+             "cost of the algorithm; set `OPENBLAS_NUM_THREADS=1` when running many "
+             "syntheses on a loaded machine."), ""]
     return "\n".join(lines)
+
+
+def synth_verdict(synth: list[dict]) -> list[str]:
+    return [f"- **synthesize at {r['n_frames']:,} frames, BLAS threads {r['blas_threads']}**: "
+            f"median {r['median_ms']:.0f} ms, max {r['max_ms']:.0f} ms (<= 100 ms: "
+            f"{'met' if r['max_ms'] <= 100 else 'median met' if r['median_ms'] <= 100 else 'NOT met'})"
+            for r in synth if r["n_frames"] >= 100_000]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="1e4 and 1e5 frames only")
-    parser.add_argument("--sizes", type=int, nargs="+")
+    parser.add_argument("--sizes", type=int, nargs="*", help="build sizes (none: skip)")
+    parser.add_argument("--synth-sizes", type=int, nargs="*", default=[100_000],
+                        help="database sizes for the synthesize timing (none: skip)")
+    parser.add_argument("--synth-child", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--results", type=Path, help="where to write the Markdown table")
     parser.add_argument("--child", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
-    if args.child:
+    if args.child or args.synth_child:
         with tempfile.TemporaryDirectory() as tmp:
-            print(json.dumps(run_one(args.child, Path(tmp))))
+            run = run_one if args.child else run_synth
+            print(json.dumps(run(args.child or args.synth_child, Path(tmp))))
         return
-    sizes = args.sizes or ([10_000, 100_000] if args.quick else [10_000, 100_000, 1_000_000])
+    sizes = args.sizes if args.sizes is not None else (
+        [10_000, 100_000] if args.quick else [10_000, 100_000, 1_000_000])
     rows = []
     for n in sizes:
         print(f"building over {n:,} frames ...", flush=True)
@@ -204,7 +343,15 @@ def main() -> None:
         print(f"  tree {r['t_tree']:.2f} s, graphs {r['t_graphs']:.2f} s, "
               f"2-means tree {r['t_kmeans']:.2f} s, peak RSS {r['rss_build_mb']:.0f} MB",
               flush=True)
-    text = report(rows)
+    synth = []
+    for n in args.synth_sizes:
+        for one_thread in (True, False):
+            print(f"synthesize over {n:,} frames, BLAS "
+                  f"{'1 thread' if one_thread else 'default threads'} ...", flush=True)
+            synth.append(run_synth_child(n, one_thread))
+            r = synth[-1]
+            print(f"  median {r['median_ms']:.1f} ms, max {r['max_ms']:.1f} ms", flush=True)
+    text = report(rows, synth)
     print(text)
     target = args.results or (None if args.quick else RESULTS_PATH)
     if target is not None:

@@ -203,6 +203,43 @@ def test_to_dmp_reproduces_joined_trajectory():
     assert np.sqrt(np.mean((out.y - res.trajectory.y) ** 2)) < 1e-2 * span
 
 
+
+def test_resample_is_the_exact_spline():
+    res = min_jerk_join(demo_paths(), dt=0.002)
+    spline = res.spline
+    out = res.resample(137)
+    assert out.n_steps == 137 and out.t[-1] == res.trajectory.t[-1]
+    inner = out.t[1:-1]
+    for k, values in enumerate((out.y, out.yd, out.ydd)):
+        np.testing.assert_allclose(values[1:-1], spline.derivative(k)(inner) if k else
+                                   spline(inner), rtol=0, atol=1e-9 * 10**k)
+    for values, grid in ((out.y, res.trajectory.y), (out.yd, res.trajectory.yd)):
+        np.testing.assert_array_equal(values[[0, -1]], grid[[0, -1]])   # ends bit-exact
+    with pytest.raises(ParameterError, match="n_samples"):
+        res.resample(1)
+
+
+def test_to_dmp_fits_a_resampled_grid_but_rolls_out_on_the_joined_grid():
+    res = min_jerk_join(demo_paths(step=2), dt=0.0005)            # 2001 samples
+    dmp = res.to_dmp()
+    full = res.to_dmp(samples_per_basis=None)                      # fit on all samples
+    span = int(np.ceil((res.trajectory.n_steps - 1) * res.qp.h)) + 1     # T / time_scale + 1
+    assert dmp.n_basis == full.n_basis == max(res.qp.fit_op.shape[0] + 2 * 3, span)
+    assert dmp.dt_ == full.dt_ == pytest.approx(0.0005)
+    out, ref = dmp.rollout(), full.rollout()
+    assert out.n_steps == res.trajectory.n_steps
+    span = np.ptp(res.trajectory.y, axis=0).max()
+    assert np.max(np.abs(out.y - ref.y)) < 1e-4 * span
+    assert np.max(np.abs(out.y - res.trajectory.y)) < 5e-3 * span
+    # the kernel count follows the partial paths, not the sampling rate
+    assert min_jerk_join(demo_paths(step=2), dt=0.005).to_dmp().n_basis == dmp.n_basis
+    template = DMP(n_basis=12, alpha_z=30.0, scaling="amplitude")
+    fitted = res.to_dmp(template=template)
+    assert fitted.n_basis == 12 and fitted.alpha_z == 30.0 and not hasattr(template, "weights_")
+    with pytest.raises(ParameterError, match="samples_per_basis"):
+        res.to_dmp(samples_per_basis=1)
+
+
 # -------------------------------------------------------------------- properties
 @settings(max_examples=25, deadline=None)
 @given(st.integers(1, 3), st.integers(2, 6), st.integers(0, 10_000))

@@ -159,10 +159,17 @@ def edge_costs(graphs: TransitionGraphs, level: int) -> sp.csr_matrix:
 
 
 def _nearest(index: SearchIndex, level: int, state: np.ndarray) -> int:
-    """Global id of the node of ``level`` whose mean state is nearest (Euclidean) to ``state``."""
-    nodes = index.tree.level_nodes(level)
-    d2 = np.sum((index.tree.mean[nodes] - state) ** 2, axis=1)
-    return int(nodes[int(np.argmin(d2))])
+    """Global id of the node of ``level`` whose mean state is nearest (Euclidean) to ``state``.
+
+    The level's node ids and mean states are memoised (contiguous) in the index's cache.
+    """
+    key = ("means", level)
+    if key not in index._cache:
+        nodes = index.tree.level_nodes(level)
+        index._cache[key] = (nodes, np.ascontiguousarray(index.tree.mean[nodes]))
+    nodes, means = index._cache[key]
+    diff = means - state
+    return int(nodes[int(np.argmin(np.einsum("ij,ij->i", diff, diff)))])
 
 
 def _path_to(pred: np.ndarray, target: int) -> list[int]:
@@ -325,10 +332,11 @@ def find_partial_paths(tree_or_index: MotionTree | SearchIndex,
         states.append(arr)
     limit = target if max_climb is None else min(int(max_climb), target)
     searched, found = [], None
+    nearest = {}                    # level -> (start node, goal node), reused when refining
     for lv in range(target, target - limit - 1, -1):
         searched.append(lv)
-        found = _search_level(index, lv, _nearest(index, lv, states[0]),
-                              _nearest(index, lv, states[1]))
+        nearest[lv] = (_nearest(index, lv, states[0]), _nearest(index, lv, states[1]))
+        found = _search_level(index, lv, *nearest[lv])
         if found is not None:
             break
     if found is None:
@@ -337,14 +345,14 @@ def find_partial_paths(tree_or_index: MotionTree | SearchIndex,
             f"(max_climb = {max_climb}); allow climbing to coarser levels (max_climb=None)")
     paths = [found]
     for lv in range(searched[-1], target):
-        paths = _refine_level(index, paths, lv, states)
+        paths = _refine_level(index, paths, lv, nearest[lv + 1])
     return SearchResult(paths, target, searched[-1], searched, int(paths[0][0]),
                         int(paths[-1][-1]))
 
 
-def _refine_level(index: SearchIndex, paths: list, level: int, states: list) -> list:
-    a_child = _nearest(index, level + 1, states[0])
-    b_child = _nearest(index, level + 1, states[1])
+def _refine_level(index: SearchIndex, paths: list, level: int,
+                  children: tuple[int, int]) -> list:
+    a_child, b_child = children
     out: list = []
     for i, path in enumerate(paths):
         out.extend(_refine(index, path, level, a_child if i == 0 else None,

@@ -287,7 +287,8 @@ def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, 
         else spacing by node durations (:func:`~motorbase.database.search.node_durations`).
     dmp : DMP, optional
         Unfitted template for the encoding; default ``JoinResult.to_dmp()`` (JSI preset,
-        samples / 10 kernels).
+        kernels by content, fitted on 10 samples per kernel; its default rollout step is
+        the database's ``dt``).
 
     Returns
     -------
@@ -311,12 +312,7 @@ def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, 
     found: SearchResult = find_partial_paths(idx, None, s_a, s_b, level, max_climb)
     joined = join_nodes(idx, found.partial_paths, found.level, x_a, x_b, lam, duration_rule)
     traj = joined.trajectory
-    if dmp is None:
-        primitive = joined.to_dmp()
-    else:
-        params = dmp.get_params()
-        params["n_basis"] = int(min(params["n_basis"], traj.n_steps - 1))
-        primitive = type(dmp)(**params).fit(traj)
+    primitive = joined.to_dmp(template=dmp)
     rollout = primitive.rollout()
     report = SynthesisReport(
         partial_paths=[[int(n) for n in p] for p in found.partial_paths], level=found.level,

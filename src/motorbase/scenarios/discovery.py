@@ -24,6 +24,20 @@ Metrics: counts (``expected_new``, ``new_found``, ``new_not_found``), ``goal_err
 ``peak_jerk_ratio_*`` (new movement over the demonstrations' largest peak jerk; the joined
 trajectory and the DMP rollout), ``collisions``, ``reproduction_rmse_pct_max`` (demonstrated
 pairs synthesised again at the same level), ``generalisation_rmse_pct_*``, timings.
+
+LASA part (config ``lasa``, extra ``data``; skipped with ``lasa_status`` saying why when the
+data set is not installed): the 7 demonstrations of every configured LASA shape
+(Khansari-Zadeh & Billard 2011; positions in mm, each with its own step) go into one store
+and one index, resampled to the common step ``lasa.dt`` by ``build_index``. Every shape ends
+at the origin, so the shapes share the goal region. Queries: each shape's mean start ->
+the shared goal (``to_goal``), and each ordered pair of shapes whose mean starts are at
+least ``min_distance`` of the workspace apart, start of a -> start of b (``between``: no
+demonstration goes there, so the search climbs and joins partial paths of several shapes).
+A result is *found* when its DMP ends within ``goal_tolerance`` of the workspace size of
+its goal and *new* when it is also farther than ``new_threshold`` (RMS on normalised time)
+from every demonstration. Metrics ``lasa_*``: counts per family, goal errors (mm), peak
+jerk over the largest peak jerk of the demonstrations of the shapes involved, partial
+paths, timings; figure ``lasa_movements.png``: demonstrations beside the new movements.
 """
 
 from __future__ import annotations
@@ -38,7 +52,7 @@ from ..core.trajectory import Trajectory
 from ..database.join import min_jerk_join
 from ..database.search import SearchIndex
 from ..database.synthesize import peak_jerk, synthesize
-from ..errors import ParameterError
+from ..errors import MissingExtraError, ParameterError
 from ..generalize import Generalizer
 from ._base import ProgressCallback, ScenarioResult, merge_config
 
@@ -54,7 +68,7 @@ __all__ = [
 
 TITLE = "Discovery: 30 demonstrations -> new reaching movements by database search"
 HEADLINE = ["new_found", "expected_new", "goal_error_pct_max", "peak_jerk_ratio_max",
-            "generalisation_rmse_pct_max"]
+            "generalisation_rmse_pct_max", "lasa_new_movements"]
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "n_starts": 7, "n_series": 6, "per_series": 5,
@@ -66,9 +80,23 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "heldout": [[1, 1], [2, 3], [3, 2], [4, 1]],   # (series, object) left out per start
     "gpr": True,
     "figures": True,
+    "lasa": {                   # second part: the real LASA demonstrations (extra "data")
+        "enabled": True,
+        "shapes": "all",        # "all" or a list of shape names (>= 2)
+        "dt": 0.01,             # common step (s) every demonstration is resampled to
+        "level": 11,            # target level (negative: from the deepest)
+        "lam": 0.1,
+        "max_between": None,    # cap on the ordered shape pairs start_a -> start_b
+        "min_distance": 0.1,    # ... whose starts are this far apart (of the workspace size)
+        "goal_tolerance": 0.01,   # fraction of the workspace size
+        "new_threshold": 0.05,    # RMS distance to every demonstration / workspace size
+        "max_plotted": 60,
+    },
 }
-SMALL_CONFIG: dict[str, Any] = {**DEFAULT_CONFIG, "n_starts": 4, "n_series": 2,
-                                "heldout": [[0, 2], [1, 2]], "gpr": False, "figures": False}
+SMALL_CONFIG: dict[str, Any] = {
+    **DEFAULT_CONFIG, "n_starts": 4, "n_series": 2, "heldout": [[0, 2], [1, 2]], "gpr": False,
+    "figures": False,
+    "lasa": {**DEFAULT_CONFIG["lasa"], "shapes": ["Angle", "Sine", "Worm", "Snake"]}}
 
 HUB = np.array([[0.45, 0.0], [0.60, 0.0]])
 OBSTACLES = ((0.45, 0.60, 0.06, 0.5), (0.45, 0.60, -0.5, -0.06))   # x0, x1, y0, y1 (m)
@@ -211,7 +239,149 @@ def run(config: dict[str, Any] | None, out_dir: Path,
         (metrics[k] for k in metrics if k.startswith("generalisation_rmse_pct_")
          and k.endswith("_max")), default=float("nan"))
     figures = _figures(out_dir, demos, disc["found"], index, cfg) if cfg["figures"] else {}
+    lc = cfg["lasa"]
+    if lc["enabled"]:
+        try:
+            part = _lasa_part(lc, progress)
+        except MissingExtraError as exc:
+            metrics["lasa_status"] = f"skipped: {exc}"
+        else:
+            metrics["lasa_status"] = "ok"
+            metrics.update(_lasa_metrics(part, lc))
+            if cfg["figures"]:
+                figures["lasa_movements"] = _lasa_figure(out_dir, part, lc["max_plotted"])
     return ScenarioResult(metrics, figures)
+
+
+# ------------------------------------------------------------------- LASA part
+def _lasa_queries(names: list[str], starts: np.ndarray, max_between: int | None,
+                  min_distance: float):
+    """``(family, shape a, shape b or None, start, goal)``: every shape's mean start to the
+    shared goal (the origin), and ordered pairs of shapes' mean starts at least
+    ``min_distance`` (mm) apart (shapes that start in one region are not "between")."""
+    queries = [("to_goal", a, None, starts[i], np.zeros(2)) for i, a in enumerate(names)]
+    between = [(i, j) for i in range(len(names)) for j in range(len(names))
+               if np.linalg.norm(starts[i] - starts[j]) >= min_distance]
+    if max_between is not None and len(between) > max_between:
+        keep = np.linspace(0, len(between) - 1, int(max_between)).round().astype(int)
+        between = [between[k] for k in keep]
+    queries += [("between", names[i], names[j], starts[i], starts[j]) for i, j in between]
+    return queries
+
+
+def _time_normalised(y: np.ndarray, t: np.ndarray, n: int = 100) -> np.ndarray:
+    s = np.linspace(t[0], t[-1], n)
+    return np.column_stack([np.interp(s, t, y[:, d]) for d in range(y.shape[1])])
+
+
+def _lasa_part(lc: dict[str, Any], progress: ProgressCallback | None) -> dict[str, Any]:
+    """All LASA shapes in one database; new movements to the shared goal and between shapes.
+
+    Demonstrations keep their own steps in the store; ``build_index(dt=...)`` resamples them
+    onto one step. A result is *found* when its DMP rollout ends within ``goal_tolerance`` of
+    the workspace size of the goal, and *new* when it is also farther than ``new_threshold``
+    (RMS on normalised time, fraction of the workspace size) from every demonstration.
+    """
+    from ..database import MotionStore, SearchIndex, build_index
+    from ..datasets import lasa
+
+    shapes = lc["shapes"]
+    if shapes != "all" and (isinstance(shapes, str) or not isinstance(shapes, (list, tuple))
+                            or len(shapes) < 2):
+        raise ParameterError(f"discovery: lasa.shapes must be \"all\" or a list of at least 2 "
+                             f"shape names, got {shapes!r}")
+    names = lasa.shape_names() if shapes == "all" else list(shapes)
+    raw = {name: lasa.load_shape(name) for name in names}
+    t0 = time.perf_counter()
+    with MotionStore(":memory:") as store:
+        store.add_clips([d for name in names for d in raw[name]])
+        index = SearchIndex.from_stored(build_index(store, dt=lc["dt"]))
+    build_s = time.perf_counter() - t0
+    demos = {name: [d.resample(lc["dt"]) for d in raw[name]] for name in names}
+    peak = {name: max(peak_jerk(d) for d in demos[name]) for name in names}
+    every = [d for name in names for d in demos[name]]
+    size = float(np.linalg.norm(np.ptp(np.vstack([d.y for d in every]), axis=0)))
+    reference = np.stack([_time_normalised(d.y, d.t) for d in every])       # (K, 100, 2)
+    starts = np.array([np.mean([d.y[0] for d in demos[name]], axis=0) for name in names])
+    queries = _lasa_queries(names, starts, lc["max_between"], lc["min_distance"] * size)
+    rows, new, times = [], [], []
+    for k, (family, a, b, start, goal) in enumerate(queries):
+        t1 = time.perf_counter()
+        traj, _, rep = synthesize(index, start, goal, level=lc["level"], lam=lc["lam"])
+        times.append(time.perf_counter() - t1)
+        ref = max(peak[a], peak[b]) if b is not None else peak[a]
+        nearest = np.sqrt(np.mean(np.sum((reference - _time_normalised(traj.y, traj.t)) ** 2,
+                                         axis=2), axis=1)).min() / size
+        ok = rep.dmp_goal_error <= lc["goal_tolerance"] * size
+        rows.append((family == "to_goal", ok, ok and nearest > lc["new_threshold"],
+                     rep.dmp_goal_error, rep.peak_jerk / ref, rep.dmp_peak_jerk / ref,
+                     rep.n_partial_paths, nearest))
+        if rows[-1][2]:
+            new.append((family, traj))
+        if progress is not None:
+            progress(k + 1, len(queries), f"LASA {a} -> {b or 'goal'}")
+    return {"rows": np.array(rows, dtype=float), "new": new, "demos": demos,
+            "index": index, "build_s": build_s, "size": size, "times": np.array(times),
+            "names": names}
+
+
+def _lasa_metrics(part: dict[str, Any], lc: dict[str, Any]) -> dict[str, Any]:
+    rows, index = part["rows"], part["index"]
+    to_goal, between = rows[rows[:, 0] == 1], rows[rows[:, 0] == 0]
+    out: dict[str, Any] = {
+        "lasa_n_shapes": len(part["names"]),
+        "lasa_n_demonstrations": sum(len(v) for v in part["demos"].values()),
+        "lasa_n_frames": index.tree.n_frames_total, "lasa_dt_s": float(lc["dt"]),
+        "lasa_level": index.tree._level(lc["level"]), "lasa_n_levels": index.tree.n_levels,
+        "lasa_workspace_size_mm": part["size"], "lasa_build_time_ms": 1e3 * part["build_s"]}
+    for name, sub in (("to_goal", to_goal), ("between", between)):
+        out[f"lasa_{name}_queries"] = int(sub.shape[0])
+        out[f"lasa_{name}_found"] = int(sub[:, 1].sum())
+        out[f"lasa_{name}_new"] = int(sub[:, 2].sum())
+    out["lasa_new_movements"] = int(rows[:, 2].sum())
+    out.update({
+        "lasa_goal_error_mm_max": float(rows[:, 3].max()),
+        "lasa_goal_error_mm_median": float(np.median(rows[:, 3])),
+        "lasa_peak_jerk_ratio_median": float(np.median(rows[:, 4])),
+        "lasa_peak_jerk_ratio_max": float(rows[:, 4].max()),
+        "lasa_peak_jerk_below_demos": int((rows[:, 4] <= 1.0).sum()),
+        "lasa_dmp_peak_jerk_ratio_median": float(np.median(rows[:, 5])),
+        "lasa_dmp_peak_jerk_ratio_max": float(rows[:, 5].max()),
+        "lasa_partial_paths_median": float(np.median(rows[:, 6])),
+        "lasa_partial_paths_max": int(rows[:, 6].max()),
+        "lasa_nearest_demo_rmse_pct_median": 100 * float(np.median(rows[:, 7])),
+        "lasa_synthesize_time_ms_median": 1e3 * float(np.median(part["times"]))})
+    return out
+
+
+def _lasa_figure(out_dir: Path, part: dict[str, Any], max_plotted: int) -> Path:
+    from .. import viz
+
+    fig, axes = viz.new_figure(1, 3, size=(15, 5), title="LASA: all shapes in one database")
+    n_demos = sum(len(v) for v in part["demos"].values())
+    titles = (f"{n_demos} demonstrations ({len(part['names'])} shapes)",
+              "new movements to the shared goal", "new movements between shapes' starts (a subset)")
+    for ax, title in zip(axes[0], titles):
+        ax.set_title(title, fontsize="medium")
+    for k, name in enumerate(part["names"]):
+        for d in part["demos"][name]:
+            viz.plot_path_2d(axes[0, 0], d, units="mm", color=viz.PALETTE[k % len(viz.PALETTE)],
+                             lw=0.5, alpha=0.6, start_marker=False)
+    for col, family in ((1, "to_goal"), (2, "between")):
+        for d in (d for name in part["names"] for d in part["demos"][name]):
+            viz.plot_path_2d(axes[0, col], d, units="mm", color="0.85", lw=0.4,
+                             start_marker=False)
+        trajs = [tr for fam, tr in part["new"] if fam == family]
+        if not trajs:
+            axes[0, col].text(0.5, 0.5, "none new", transform=axes[0, col].transAxes,
+                              ha="center")
+        trajs = [trajs[k] for k in np.unique(np.linspace(0, len(trajs) - 1, max_plotted)
+                                               .round().astype(int))] if trajs else []
+        for k, tr in enumerate(trajs):
+            viz.plot_path_2d(axes[0, col], tr, units="mm", lw=0.7, alpha=0.7,
+                             color=viz.PALETTE[k % len(viz.PALETTE)])
+            viz.mark_point(axes[0, col], tr.y[-1], color="k", ms=4, mew=1)
+    return viz.save_figure(fig, out_dir / "lasa_movements.png")
 
 
 def _figures(out_dir: Path, demos, found, index, cfg) -> dict[str, Path]:
