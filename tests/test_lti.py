@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from motorbase.core.lti import SpringDamperDiscretization, discretize
+from scipy.linalg import expm
+
+from motorbase.core.lti import SpringDamperDiscretization, discretize, expm_small
 from motorbase.errors import ParameterError
 
 
@@ -76,3 +78,12 @@ def test_positions_equal_simulate_component():
     u, du, x0 = rng.normal(size=(400, 3)), rng.normal(size=(400, 3)), rng.normal(size=(2, 3))
     full = disc.simulate(x0, disc.input_terms(u, du))
     np.testing.assert_allclose(disc.positions(x0, u, du), full[:, 0], atol=1e-11)
+
+
+@pytest.mark.parametrize("scale", [1e-4, 0.3, 1.0, 7.0, 60.0])
+def test_expm_small_equals_scipy(scale):
+    rng = np.random.default_rng(int(scale * 10))
+    m = rng.normal(size=(6, 6)) * scale
+    m[2:, :2] = 0.0
+    ref = expm(m)
+    np.testing.assert_allclose(expm_small(m), ref, rtol=1e-12, atol=1e-14 * np.abs(ref).max())

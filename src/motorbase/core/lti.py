@@ -34,15 +34,38 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.linalg import expm
 from scipy.signal import lfilter
 
 from ..errors import ParameterError
 from .validation import as_positive
 
-__all__ = ["SpringDamperDiscretization", "HOLDS", "discretize", "van_loan_chain"]
+__all__ = ["SpringDamperDiscretization", "HOLDS", "discretize", "van_loan_chain", "expm_small"]
 
 HOLDS = ("cubic", "linear")
+
+
+def expm_small(matrix: np.ndarray) -> np.ndarray:
+    """Matrix exponential of a small dense matrix by scaling and squaring of its Taylor series.
+
+    The matrix is scaled by ``2^-s`` until its 1-norm is at most 1/2, the exponential is summed
+    to degree 16 (truncation error below ``0.5^17 / 17! ~ 2e-20`` relative), then squared ``s``
+    times (Higham 2005, SIAM J. Matrix Anal. Appl. 26(4), section 2). Used instead of
+    ``scipy.linalg.expm`` for the 6x6 Van Loan matrices because LAPACK's solve inside SciPy's
+    Pade step stalls for milliseconds on a busy multi-threaded BLAS; this is a few dozen
+    6x6 products. A test holds it equal to ``scipy.linalg.expm`` to 1e-12 relative.
+    """
+    a = np.asarray(matrix, dtype=float)
+    norm = float(np.abs(a).sum(axis=0).max())
+    squarings = max(0, int(np.ceil(np.log2(norm / 0.5)))) if norm > 0.5 else 0
+    a = a / 2.0**squarings
+    term = np.eye(a.shape[0])
+    result = term.copy()
+    for k in range(1, 17):
+        term = term @ a / k
+        result += term
+    for _ in range(squarings):
+        result = result @ result
+    return result
 
 
 def van_loan_chain(a_h: np.ndarray, b_h: np.ndarray, order: int) -> list[np.ndarray]:
@@ -58,7 +81,7 @@ def van_loan_chain(a_h: np.ndarray, b_h: np.ndarray, order: int) -> list[np.ndar
     big[:n, n] = b_h
     for j in range(order):
         big[n + j, n + j + 1] = 1.0
-    e = expm(big)
+    e = expm_small(big)
     return [e[:n, :n]] + [e[:n, n + j].copy() for j in range(m)]
 
 
