@@ -623,6 +623,27 @@ def _find_benchmark() -> Path | None:
     return None
 
 
+@app.command()
+def recognize(
+    db: Annotated[Path, typer.Option("--db", help="motion store with paired recordings")],
+    stream: Annotated[Path, typer.Option("--stream", help="passer observations (.npz/.csv)")],
+    index: Annotated[str, typer.Option(help="name of the paired index in the store")] = "handover",
+    build: Annotated[bool, typer.Option(help="build and save the index if it is missing")] = False,
+    every: Annotated[int, typer.Option(help="print every N-th frame")] = 10,
+) -> None:
+    """Replay a recorded passer stream frame by frame: matched node, progress, robot pose."""
+    from .recognition.cli_support import recognize_command
+
+    with _cli_errors():
+        report = recognize_command(db, stream, index=index, build=build, every=every)
+        table = Table(*report.columns, title=f"recognition of {stream.name}")
+        for row in report.rows:
+            table.add_row(*(escape(f"{v:.4g}" if isinstance(v, float) else str(v)) for v in row))
+        console.print(table)
+        for key, value in report.summary.items():
+            console.print(f"{escape(str(key))}: {escape(str(value))}", soft_wrap=True)
+
+
 @app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
 def bench(ctx: typer.Context) -> None:
     """Run benchmarks/bench_dmp.py (source checkout); extra arguments go to it (e.g. --quick)."""

@@ -22,6 +22,7 @@ SCENARIOS: dict[str, str] = {
     "coupled_agents": "motorbase.scenarios.coupled_agents",
     "ilc": "motorbase.scenarios.ilc",
     "discovery": "motorbase.scenarios.discovery",
+    "handover": "motorbase.scenarios.handover",
 }
 
 __all__ = ["SCENARIOS", "ScenarioResult", "ProgressCallback", "run_scenario", "get_scenario",
