@@ -7,11 +7,12 @@ from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
 
+from ..core.lti import SpringDamperDiscretization, discretize
 from ..core.serialization import check_header, read_json, write_json_atomic
 from ..core.validation import as_positive, as_vector
 from ..errors import NotFittedError, ParameterError, SerializationError
 
-__all__ = ["Primitive", "as_vector", "as_positive", "load_primitive", "PRIMITIVE_FORMAT"]
+__all__ = ["Primitive", "SpringDamperPrimitive", "as_vector", "as_positive", "load_primitive", "PRIMITIVE_FORMAT"]
 
 PRIMITIVE_FORMAT = "motorbase.primitive"
 P = TypeVar("P", bound="Primitive")
@@ -119,6 +120,33 @@ class Primitive:
             return cls.from_dict(data)
         except SerializationError as exc:
             raise SerializationError(f"{path}: {exc}") from None
+
+
+class SpringDamperPrimitive(Primitive):
+    """A primitive whose transformation system is the spring-damper of :mod:`motorbase.core.lti`.
+
+    Subclasses hold the hyper-parameters ``alpha_z``, ``beta_z`` (``None`` means ``alpha_z/4``,
+    critical damping) and ``hold``, and learn ``weights_`` of shape (N, D).
+    """
+
+    alpha_z: float
+    beta_z: float | None
+    hold: str
+
+    @property
+    def beta(self) -> float:
+        """Effective ``beta_z`` (default ``alpha_z / 4``: a double pole at ``-alpha_z/(2 tau)``)."""
+        return self.alpha_z / 4.0 if self.beta_z is None else self.beta_z
+
+    @property
+    def n_dims_(self) -> int:
+        """Number of dimensions D of the fitted primitive."""
+        self._check_fitted()
+        return int(self.weights_.shape[1])
+
+    def discretization(self, tau: float, dt: float) -> SpringDamperDiscretization:
+        """Exact discrete transformation system for ``tau`` and step ``dt`` (memoised)."""
+        return discretize(self.alpha_z, self.beta, tau, dt, self.hold)
 
 
 def load_primitive(path: str | Path) -> Primitive:

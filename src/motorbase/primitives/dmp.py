@@ -41,12 +41,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core.basis import WIDTH_RULES, GaussianBasis
-from ..core.lti import HOLDS, SpringDamperDiscretization, discretize
+from ..core.lti import HOLDS
 from ..core.phase import ExponentialPhase
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
-from ._base import Primitive, as_positive, as_vector
+from ._base import SpringDamperPrimitive, as_positive, as_vector
 from ._fitting import cached_design, clear_caches, ridge_factor, solve_factored
 
 __all__ = ["DMP", "DMPRunner", "SCALINGS", "FIT_METHODS", "PRESETS", "clear_caches"]
@@ -63,7 +63,7 @@ PRESETS: dict[str, dict[str, Any]] = {
 _TINY_SCALE = 1e-10
 
 
-class DMP(Primitive):
+class DMP(SpringDamperPrimitive):
     """Discrete DMP with exact integration (see module docstring for the equations).
 
     Parameters
@@ -143,10 +143,6 @@ class DMP(Primitive):
         return cls(**{**PRESETS[name], **overrides})
 
     # ------------------------------------------------------------ components
-    @property
-    def beta(self) -> float:
-        """Effective ``beta_z``."""
-        return self.alpha_z / 4.0 if self.beta_z is None else self.beta_z
 
     @property
     def phase_system(self) -> ExponentialPhase:
@@ -160,15 +156,7 @@ class DMP(Primitive):
         centers = np.exp(-alpha_x * np.linspace(0.0, 1.0, self.n_basis))
         return GaussianBasis.from_centers(centers, self.width_rule)
 
-    @property
-    def n_dims_(self) -> int:
-        """Number of dimensions D of the fitted primitive."""
-        self._check_fitted()
-        return int(self.weights_.shape[1])
 
-    def discretization(self, tau: float, dt: float) -> SpringDamperDiscretization:
-        """Exact discrete transformation system for ``tau`` and step ``dt`` (memoised)."""
-        return discretize(self.alpha_z, self.beta, tau, dt, self.hold)
 
     def _regressors(self, t: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Phase ``x`` (T,), its rate (T,), ``Phi = x phi(x)`` (T, N) and ``dPhi/dt`` (T, N).

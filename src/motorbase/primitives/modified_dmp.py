@@ -43,12 +43,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core.basis import WIDTH_RULES, GaussianBasis
-from ..core.lti import HOLDS, SpringDamperDiscretization, discretize
+from ..core.lti import HOLDS
 from ..core.phase import LinearPhase, SigmoidGate
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
-from ._base import Primitive, as_positive, as_vector
+from ._base import SpringDamperPrimitive, as_positive, as_vector
 from ._moving_target import (
     ExponentialTarget,
     LinearTarget,
@@ -72,7 +72,7 @@ _GATE_Q_MAX = 600.0  # alpha_v * q beyond this: v is 0 in double precision (avoi
 
 
 # --------------------------------------------------------------------------- the primitive
-class ModifiedDMP(Primitive):
+class ModifiedDMP(SpringDamperPrimitive):
     """Kulvicius et al. (2012) modified DMP with exact integration (module docstring: equations).
 
     Parameters
@@ -167,10 +167,6 @@ class ModifiedDMP(Primitive):
             raise ParameterError(f"ridge must be >= 0, got {ridge!r}")
 
     # ------------------------------------------------------------------ components
-    @property
-    def beta(self) -> float:
-        """Effective ``beta_z``."""
-        return self.alpha_z / 4.0 if self.beta_z is None else self.beta_z
 
     @property
     def phase_system(self) -> LinearPhase:
@@ -196,15 +192,7 @@ class ModifiedDMP(Primitive):
         """Kernels equally spaced in the linear phase."""
         return GaussianBasis.from_centers(np.linspace(0.0, 1.0, self.n_basis), self.width_rule)
 
-    @property
-    def n_dims_(self) -> int:
-        """Number of dimensions D of the fitted primitive."""
-        self._check_fitted()
-        return int(self.weights_.shape[1])
 
-    def discretization(self, tau: float, dt: float) -> SpringDamperDiscretization:
-        """Exact discrete transformation system for ``tau`` and step ``dt`` (memoised)."""
-        return discretize(self.alpha_z, self.beta, tau, dt, self.hold)
 
     def forcing_regressors(self, t: np.ndarray, tau: float,
                            gated: bool = True) -> tuple[np.ndarray, np.ndarray]:

@@ -27,12 +27,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..core.lti import HOLDS, SpringDamperDiscretization, discretize
+from ..core.lti import HOLDS
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..core.vonmises import DEFAULT_WIDTH_FACTOR, VonMisesBasis
 from ..errors import ParameterError, TrajectoryError
-from ._base import Primitive, as_positive, as_vector
+from ._base import SpringDamperPrimitive, as_positive, as_vector
 from ._fitting import ridge_factor, solve_factored
 from ._runner import Runner
 from .frequency import estimate_period
@@ -175,7 +175,7 @@ class PeriodicRunner(Runner):
         return self.step(coupling)
 
 
-class _PeriodicPrimitive(Primitive):
+class _PeriodicPrimitive(SpringDamperPrimitive):
     """Shared machinery of :class:`RhythmicDMP` and ``TransientRhythmicDMP`` (module docstring)."""
 
     def _init_dynamics(self, alpha_z, beta_z, alpha_g, ridge, hold) -> None:
@@ -203,10 +203,6 @@ class _PeriodicPrimitive(Primitive):
         return np.tile([1.0, 0.0], (y0s.shape[0], 1))
 
     # ------------------------------------------------------------------- parts
-    @property
-    def beta(self) -> float:
-        """Effective ``beta_z`` (default ``alpha_z / 4``, critical damping)."""
-        return self.alpha_z / 4.0 if self.beta_z is None else self.beta_z
 
     @property
     def period_(self) -> float:
@@ -214,15 +210,7 @@ class _PeriodicPrimitive(Primitive):
         self._check_fitted()
         return 2.0 * math.pi * self.tau_
 
-    @property
-    def n_dims_(self) -> int:
-        """Number of dimensions D."""
-        self._check_fitted()
-        return int(self.weights_.shape[1])
 
-    def discretization(self, tau: float, dt: float) -> SpringDamperDiscretization:
-        """Exact discrete transformation system for ``tau`` and step ``dt`` (memoised)."""
-        return discretize(self.alpha_z, self.beta, tau, dt, self.hold)
 
     def _forcing(self, t: np.ndarray, start: Start, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """``f`` (T, D) and ``df/dt`` (T, D) at local times ``t``; the last grid is memoised."""
