@@ -295,7 +295,7 @@ def report(rows: list[dict], synth: list[dict] | None = None) -> str:
         lines += [
             "## synthesize", "",
             (f"`synthesize(index, start, goal)` with its defaults (deepest level, lam 0.1, "
-             f"velocity timing, JSI DMP) on a store built by `build_index` with default "
+             f"velocity timing, ModifiedDMP encoding) on a store built by `build_index` with default "
              f"parameters; {SYNTH_QUERIES} warm random queries (start of clip a -> end of "
              "clip b) after one cold call, each child process fresh. Stages: "
              "`find_partial_paths`, `join_nodes` (jerk-minimal QP), `JoinResult.to_dmp` "

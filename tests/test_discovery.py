@@ -29,7 +29,11 @@ def test_new_movements_reach_their_goals_without_collisions(small):
     m = small.metrics
     assert m["goal_error_pct_max"] < 1.0                   # within 1 % of the workspace
     assert m["collisions"] == 0
-    assert m["peak_jerk_ratio_max"] < 1.5                  # measured 1.0 on the defaults
+    # neither the joined movements nor their encoded primitives (ModifiedDMP) are jerkier
+    # than the demonstrations: measured 0.89 and 0.77 (1.018 and 1.98 with the start node
+    # timed at half its stay and the standard DMP)
+    assert m["peak_jerk_ratio_max"] <= 1.0
+    assert m["dmp_peak_jerk_ratio_max"] <= 1.0
     json.dumps(m)
 
 

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from scipy.interpolate import BSpline, PPoly
 from scipy.optimize import LinearConstraint, minimize
 
-from motorbase import DMP, Trajectory
+from motorbase import DMP, ModifiedDMP, Trajectory
 from motorbase.database.join import JoinResult, jerk_cost, linear_join, min_jerk_join
 from motorbase.errors import ParameterError
 
@@ -188,19 +188,39 @@ def test_jerk_below_linear_join_after_the_same_dmp_fit():
     res = min_jerk_join(paths, dt=0.005)
     lin = linear_join(paths, dt=0.005)
     n_basis = res.trajectory.n_steps // 10
-    ours = res.to_dmp(n_basis=n_basis).rollout()
+    ours = res.to_dmp(n_basis=n_basis, primitive="dmp").rollout()
     base = DMP.preset("jsi", n_basis=n_basis).fit(lin).rollout()
     assert jerk_cost(ours) < jerk_cost(base)
     assert jerk_cost(res.trajectory) < jerk_cost(lin)
 
 
-def test_to_dmp_reproduces_joined_trajectory():
+@pytest.mark.parametrize("primitive, kind", [("modified", ModifiedDMP), ("dmp", DMP)])
+def test_to_dmp_reproduces_joined_trajectory(primitive, kind):
     res = min_jerk_join(demo_paths(), dt=0.005)
-    dmp = res.to_dmp()
-    assert isinstance(dmp, DMP)
+    dmp = res.to_dmp(primitive=primitive)
+    assert type(dmp) is kind
     out = dmp.rollout()
     span = np.ptp(res.trajectory.y, axis=0).max()
     assert np.sqrt(np.mean((out.y - res.trajectory.y) ** 2)) < 1e-2 * span
+
+
+def peak_jerk(traj: Trajectory) -> float:
+    return float(np.max(np.linalg.norm(np.diff(traj.y, 3, axis=0), axis=1)) / traj.dt**3)
+
+
+def test_modified_encoding_starts_smoothly_where_the_standard_dmp_jumps():
+    # the standard DMP's spring pulls with alpha_z beta_z (g - y0) / tau^2 at t = 0 (48 * 12
+    # |g - y0| / tau^2 with the JSI constants), which its content-sized forcing term has to
+    # cancel; the modified DMP's sigmoid target starts at y0 with dr/dt(0) ~ 0
+    reach = (np.array([0.0, 0.8, 1.2, 2.0]), np.array([[0, 0], [0.45, 0], [0.6, 0], [0.9, 0.2]]))
+    res = min_jerk_join([reach], dt=0.01, lam=0.1)           # a discovery-like reach
+    ref = peak_jerk(res.trajectory)
+    smooth, standard = res.to_dmp().rollout(), res.to_dmp(primitive="dmp").rollout()
+    assert res.to_dmp().target_shape == "sigmoid"
+    assert peak_jerk(smooth) <= ref < peak_jerk(standard)     # measured 0.87 ref, 6.9 ref
+    assert res.to_dmp().n_basis == 12 and res.to_dmp(primitive="dmp").n_basis == 8
+    with pytest.raises(ParameterError, match="primitive must be one of"):
+        res.to_dmp(primitive="promp")
 
 
 
@@ -236,6 +256,10 @@ def test_to_dmp_fits_a_resampled_grid_but_rolls_out_on_the_joined_grid():
     template = DMP(n_basis=12, alpha_z=30.0, scaling="amplitude")
     fitted = res.to_dmp(template=template)
     assert fitted.n_basis == 12 and fitted.alpha_z == 30.0 and not hasattr(template, "weights_")
+    template = ModifiedDMP(n_basis=14, target_shape="linear")
+    fitted = res.to_dmp(primitive="dmp", template=template)          # the template wins
+    assert type(fitted) is ModifiedDMP and fitted.n_basis == 14
+    assert fitted.target_shape == "linear" and not hasattr(template, "weights_")
     with pytest.raises(ParameterError, match="samples_per_basis"):
         res.to_dmp(samples_per_basis=1)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from motorbase import DMP, Trajectory
+from motorbase import DMP, ModifiedDMP, Trajectory
 from motorbase.database import MotionStore, build_index
 from motorbase.database.join import jerk_cost, linear_join, min_jerk_join
 from motorbase.database.planning import SymbolicPlanner
@@ -71,10 +71,29 @@ def test_reproduction_of_a_demonstrated_pair(index):
         assert normalised_rmse(traj, demo) < 0.05
         assert traj.duration == pytest.approx(demo.duration, rel=0.05)
         assert report.goal_error < 1e-9
+        # the start and goal nodes are timed for a start at rest (join_nodes): the join leaves
+        # the start no faster than the demonstration (measured 0.86-0.89 of its peak jerk;
+        # 0.91-1.03 when the start node's representative was put at half its stay)
+        assert report.peak_jerk <= peak_jerk(demo)
         np.testing.assert_allclose(traj.y[0], demo.y[0], atol=1e-9)
         np.testing.assert_allclose(traj.yd[[0, -1]], 0.0, atol=1e-9)
-        assert isinstance(dmp, DMP)
+        assert isinstance(dmp, ModifiedDMP)
         assert report.dmp_goal_error < 0.01 * np.ptp(demo.y, axis=0).max()
+        assert report.dmp_peak_jerk == pytest.approx(peak_jerk(dmp.rollout()))
+
+
+def test_primitive_option_and_the_smoother_default(index):
+    demo = DEMOS[0]
+    _, smooth, rep = synthesize(index, demo.y[0], demo.y[-1])
+    _, standard, rep_dmp = synthesize(index, demo.y[0], demo.y[-1], primitive="dmp")
+    assert type(smooth) is ModifiedDMP and type(standard) is DMP
+    assert rep.peak_jerk == rep_dmp.peak_jerk                 # same joined trajectory
+    # the moving target starts at y0: no spring pull at t = 0 for the forcing term to cancel
+    assert rep.dmp_peak_jerk < rep_dmp.dmp_peak_jerk
+    for r in (rep, rep_dmp):
+        assert r.dmp_goal_error < 0.01 * np.ptp(demo.y, axis=0).max()
+    with pytest.raises(ParameterError, match="primitive must be one of"):
+        synthesize(index, demo.y[0], demo.y[-1], primitive="promp")
 
 
 def test_recombination_gives_the_crossed_movement(crossing):
@@ -157,7 +176,7 @@ def test_plan_between_symbols_on_a_demonstration(index):
     tree = index.tree
     np.testing.assert_allclose(plan.trajectory.y[0], tree.representative[path[2]], atol=1e-9)
     np.testing.assert_allclose(plan.trajectory.y[-1], tree.representative[path[-3]], atol=1e-9)
-    assert isinstance(plan.primitive, DMP)
+    assert isinstance(plan.primitive, ModifiedDMP)       # JoinResult.to_dmp's default
     assert planner.sequence_probability(plan.symbols) == pytest.approx(plan.probability)
 
 

@@ -526,7 +526,7 @@ def db_search(
     report: Annotated[Optional[Path],
                       typer.Option(help="also save the synthesis report (JSON)")] = None,
 ) -> None:
-    """Search a new movement from START to GOAL in the database, join it, encode it as a DMP."""
+    """Search a new movement from START to GOAL in the database, join it, encode it as a primitive."""
     from .core.serialization import write_json_atomic
     from .database import SearchIndex
     from .database.synthesize import synthesize

@@ -27,11 +27,18 @@ from numpy.typing import ArrayLike
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
 from ..primitives.dmp import DMP
+from ..primitives.modified_dmp import ModifiedDMP
 
-__all__ = ["JoinQP", "JoinResult", "Timeline", "jerk_cost", "linear_join", "min_jerk_join"]
+__all__ = ["MODIFIED_DEFAULTS", "PRIMITIVES", "JoinQP", "JoinResult", "Timeline", "jerk_cost",
+           "linear_join", "min_jerk_join"]
 
 _REFINEMENT_STEPS = 2
 FIT_SAMPLES_PER_BASIS = 10      # fit grid of JoinResult.to_dmp: samples per kernel
+PRIMITIVES = ("modified", "dmp")  # what JoinResult.to_dmp encodes with
+# ModifiedDMP hyper-parameters of JoinResult.to_dmp(primitive="modified"): the sigmoid target
+# has dr/dt(0) = 2.7 % of its peak rate, the exponential one its largest rate at t = 0
+MODIFIED_DEFAULTS: dict[str, Any] = {"target_shape": "sigmoid"}
+MIN_BASIS = {"dmp": 5, "modified": 12}   # floor of to_dmp's kernel count by content
 
 
 def _banded(coeffs: Sequence[float], rows: int, cols: int) -> sp.csr_matrix:
@@ -266,18 +273,33 @@ class JoinResult:
         return Trajectory(t, y, yd, ydd, grid.meta)
 
     def to_dmp(self, preset: str = "jsi", n_basis: int | None = None, *,
-               template: DMP | None = None,
+               primitive: str = "modified", template: DMP | ModifiedDMP | None = None,
                samples_per_basis: int | None = FIT_SAMPLES_PER_BASIS,
-               **overrides: Any) -> DMP:
-        """Encode the joined trajectory as a fitted :class:`~motorbase.DMP`.
+               **overrides: Any) -> DMP | ModifiedDMP:
+        """Encode the joined trajectory as a fitted movement primitive.
 
-        Defaults follow spec 2.5: the JSI constants (``alpha_z = 48, beta_z = 12``;
-        ``template`` replaces the preset with an unfitted DMP's hyper-parameters). The number
+        ``primitive="modified"`` (default): a :class:`~motorbase.ModifiedDMP` (Kulvicius et
+        al. 2012) with ``MODIFIED_DEFAULTS`` (sigmoid moving target) and ``overrides``. Its
+        target starts at the start, ``r(0) = y0``, and (sigmoid) leaves it slowly, so the
+        spring does not pull at t = 0 and the forcing term has no jump to cancel: like the
+        joined trajectory, the rollout starts at rest with a small acceleration and jerk.
+        ``primitive="dmp"``: a standard :class:`~motorbase.DMP` with spec 2.5's JSI constants
+        (``preset``, ``alpha_z = 48, beta_z = 12``); its acceleration jumps at t = 0 to
+        ``alpha_z beta_z (g - y0) / tau^2`` unless the forcing term cancels it, which a
+        content-sized basis does only roughly. Measured on the discovery scenario (180 new
+        movements, peak jerk of the rollout over the demonstrations' largest): 1.89 max,
+        1.26 median with "dmp"; 0.65 max, 0.47 median with "modified" (joined: 0.84 max).
+        ``template`` (an unfitted DMP or ModifiedDMP) replaces both with its own
+        hyper-parameters. The number
         of kernels follows the movement's content, not its sampling rate:
-        ``N = max(P + 2 (n_paths + 1), T / time_scale + 1)``, clipped to [5, 100]: the P
-        partial-path points the spline follows plus two conditions per gap and end, or, when
-        long gaps hold more, one kernel per unit of the join's time scale (features faster
-        than that are smoothed, see :func:`min_jerk_join`). The fit runs on the spline
+        ``N = max(P + 2 (n_paths + 1), T / time_scale + 1)``, clipped to [5, 100] (to [12,
+        100] for "modified"): the P partial-path points the spline follows plus two
+        conditions per gap and end, or, when long gaps hold more, one kernel per unit of the
+        join's time scale (features faster than that are smoothed, see :func:`min_jerk_join`).
+        The floor of 12 for "modified" is measured: on a one-path, four-point reach (the
+        discovery demonstrations' shape) the rollout's peak jerk is 1.29x (hard via points)
+        and 2.76x (``lam = 0.1``) the joined trajectory's with 8 kernels, 0.77x and 0.87x with
+        12, <= 1.0x up to 30. The fit runs on the spline
         resampled exactly (:meth:`resample`) to ``samples_per_basis * N + 1`` samples when
         that is fewer than the grid's (``None``: always on the grid), so its cost, O(T N^2),
         no longer grows with the duration at a fine ``dt``; the DMP keeps the grid's ``dt``
@@ -287,7 +309,15 @@ class JoinResult:
         <= 6e-4 of the range, and the fit takes 5 ms instead of 18 ms (one BLAS thread).
         """
         n = self.trajectory.n_steps
-        proto = template if template is not None else DMP.preset(preset, **overrides)
+        if primitive not in PRIMITIVES:
+            raise ParameterError(f"to_dmp: primitive must be one of {PRIMITIVES}, "
+                                 f"got {primitive!r}")
+        if template is not None:
+            proto = template
+        elif primitive == "dmp":
+            proto = DMP.preset(preset, **overrides)
+        else:
+            proto = ModifiedDMP(**{**MODIFIED_DEFAULTS, **overrides})
         params = proto.get_params()
         if template is not None and n_basis is None:
             n_basis = params["n_basis"]
@@ -299,14 +329,14 @@ class JoinResult:
         if n_basis is None:
             points = self.qp.fit_op.shape[0] + 2 * (len(self.timeline.paths) + 1)
             span = int(np.ceil((n - 1) * self.qp.h - 1e-9)) + 1   # T / time_scale + 1
-            n_basis = min(max(points, span, 5), 100)
+            n_basis = min(max(points, span, MIN_BASIS[primitive]), 100)
         params["n_basis"] = int(min(n_basis, n - 1))
         fit_on = self.trajectory
         if samples_per_basis is not None and samples_per_basis * params["n_basis"] + 1 < n:
             fit_on = self.resample(samples_per_basis * params["n_basis"] + 1)
-        primitive = type(proto)(**params).fit(fit_on)
-        primitive.dt_ = float(self.timeline.dt)    # default rollout step: the joined grid's
-        return primitive
+        fitted = type(proto)(**params).fit(fit_on)
+        fitted.dt_ = float(self.timeline.dt)    # default rollout step: the joined grid's
+        return fitted
 
 
 def _fit_rows(timeline: Timeline) -> tuple[sp.csr_matrix, np.ndarray]:

@@ -25,6 +25,7 @@ from scipy.sparse.csgraph import dijkstra
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
 from ..primitives.dmp import DMP
+from ..primitives.modified_dmp import ModifiedDMP
 from .search import SearchIndex
 from .synthesize import as_search_index, join_nodes
 
@@ -44,15 +45,16 @@ class Plan:
         ``sum -log q`` along the sequence; ``probability = exp(-cost)``.
     trajectory : Trajectory
         Jerk-minimal rest-to-rest movement through the symbols' representatives.
-    primitive : DMP
-        The DMP fitted to ``trajectory``.
+    primitive : ModifiedDMP or DMP
+        The primitive fitted to ``trajectory`` (a ``ModifiedDMP`` by default, see
+        :meth:`~motorbase.database.join.JoinResult.to_dmp`).
     """
 
     symbols: np.ndarray
     level: int
     cost: float
     trajectory: Trajectory
-    primitive: DMP
+    primitive: DMP | ModifiedDMP
 
     @property
     def probability(self) -> float:

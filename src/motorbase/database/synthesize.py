@@ -4,7 +4,8 @@
 (:func:`~motorbase.database.search.find_partial_paths`), turns each into time-stamped node
 representatives (:func:`~motorbase.database.search.node_timeline`), joins them into one
 jerk-minimal rest-to-rest trajectory (:func:`~motorbase.database.join.min_jerk_join`) and
-encodes it as a DMP. The :class:`SynthesisReport` says what was found and how good it is.
+encodes it as a movement primitive (by default a :class:`~motorbase.ModifiedDMP`). The
+:class:`SynthesisReport` says what was found and how good it is.
 
 Timing of node representatives (step 3): ``node_timeline`` places them by node durations
 (spec 2.1: ``"clips"``; ``"dwell"``), by the clips' own transit times (``"transit"``), or --
@@ -22,6 +23,7 @@ from numpy.typing import ArrayLike
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
 from ..primitives.dmp import DMP
+from ..primitives.modified_dmp import ModifiedDMP
 from .join import JoinResult, min_jerk_join
 from .search import SearchIndex, SearchResult, find_partial_paths
 from .tree import MotionTree
@@ -56,9 +58,9 @@ class SynthesisReport:
     jerk_cost : float
         ``int |y'''|^2 dt`` of the joined trajectory (units^2 / s^5).
     peak_jerk, dmp_peak_jerk : float
-        ``max_t |y'''(t)|`` of the joined trajectory and of the DMP rollout (units / s^3).
+        ``max_t |y'''(t)|`` of the joined trajectory and of the primitive's rollout (units / s^3).
     goal_error, dmp_goal_error : float
-        ``|y(T) - goal|`` of the joined trajectory and of the DMP rollout (units).
+        ``|y(T) - goal|`` of the joined trajectory and of the primitive's rollout (units).
     fidelity_rmse : float
         RMS distance of the joined trajectory to the node representatives (units).
     objective : float
@@ -85,6 +87,9 @@ class SynthesisReport:
 
 
 DURATION_RULES = ("velocity", "transit", "dwell", "clips")
+# when, within the first (last) node's stay, a rest-to-rest movement is at the node's mean
+# position: y - y0 ~ j0 t^3 / 6 near rest, whose mean over [0, T] is reached at 4^(-1/3) T
+_REST_FRACTION = 4.0 ** (-1.0 / 3.0)
 
 
 def node_durations(tree: MotionTree, level: int, dt: float, rule: str = "dwell") -> np.ndarray:
@@ -238,8 +243,14 @@ def join_nodes(index: SearchIndex, partial_paths: list, level: int, start: np.nd
     The start and goal nodes are represented by ``start`` and ``goal`` themselves (the query
     lies in them; a leaf that stopped splitting may mix frames of several clips, so its mean
     can be far from the query), in the spirit of spec 2.1's final-frame rule. They sit at
-    the beginning and the end of their node's stay, so the first and last spacing get that
-    node's full duration rather than half of it.
+    the beginning and the end of their node's stay ``T0`` (``T1`` at the goal), so the
+    first and last spacing get an extra ``4^(-1/3) T0 ~ 0.63 T0`` [DES]: the movement is at
+    rest there (the join's boundary conditions), ``y - y0 ~ j0 t^3 / 6``, and the mean of a
+    cubic over ``[0, T0]`` -- the node's representative -- is reached at ``4^(-1/3) T0``,
+    not at ``T0 / 2`` (the midpoint of a uniform motion). With ``T0 / 2`` the join left the
+    start about 0.02 s early on the discovery scenario and its peak jerk (at t = 0) reached
+    1.006x (defaults) and 1.018x (small config) the demonstrations' largest; with the cubic
+    rule 0.84x and 0.89x.
     """
     durations = index_durations(index, level, duration_rule)
     step_rule = {"velocity": velocity_times, "transit": transit_times}.get(duration_rule)
@@ -249,11 +260,11 @@ def join_nodes(index: SearchIndex, partial_paths: list, level: int, start: np.nd
     first, last = partial_paths[0], partial_paths[-1]
     t0, x0 = timed[0]
     x0[0] = start
-    t0[1:] += 0.5 * durations[first[0]]
+    t0[1:] += _REST_FRACTION * durations[first[0]]
     t1, x1 = timed[-1]
     x1[-1] = goal
     if t1.size > 1:
-        t1[-1] += 0.5 * durations[last[-1]]
+        t1[-1] += _REST_FRACTION * durations[last[-1]]
     total = float(sum(durations[np.asarray(p)].sum() for p in partial_paths))
     speed = max(float(np.linalg.norm(goal - start)), 1e-12) / max(total, index.dt)
     return min_jerk_join(timed, start=start, goal=goal, dt=index.dt, lam=lam, speed=speed)
@@ -261,7 +272,9 @@ def join_nodes(index: SearchIndex, partial_paths: list, level: int, start: np.nd
 
 def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, *,
                index: str = "default", lam: float = 0.1, max_climb: int | None = None,
-               duration_rule: str = "velocity", dmp: DMP | None = None) -> tuple[Trajectory, DMP, SynthesisReport]:
+               duration_rule: str = "velocity", primitive: str = "modified",
+               dmp: DMP | ModifiedDMP | None = None
+               ) -> tuple[Trajectory, DMP | ModifiedDMP, SynthesisReport]:
     """A new movement from ``start`` to ``goal`` built from the database (spec 2.2 steps 1-5).
 
     Parameters
@@ -285,17 +298,25 @@ def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, 
         (:func:`~motorbase.database.search.velocity_times`), ``"transit"`` the clips' own
         time between consecutive nodes (:func:`~motorbase.database.search.transit_times`),
         else spacing by node durations (:func:`~motorbase.database.search.node_durations`).
-    dmp : DMP, optional
-        Unfitted template for the encoding; default ``JoinResult.to_dmp()`` (JSI preset,
-        kernels by content, fitted on 10 samples per kernel; its default rollout step is
-        the database's ``dt``).
+    primitive : {"modified", "dmp"}, default "modified"
+        What encodes the joined trajectory (:meth:`~motorbase.database.join.JoinResult.to_dmp`):
+        a :class:`~motorbase.ModifiedDMP` (Kulvicius et al. 2012; its moving sigmoid target
+        starts at the start, so its spring does not pull at t = 0) or a standard
+        :class:`~motorbase.DMP` (JSI preset), whose acceleration jumps at t = 0 by
+        ``alpha_z beta_z (g - y0) / tau^2``. On the discovery scenario the rollouts' peak jerk
+        over the demonstrations' largest is 0.65 max (0.47 median) with "modified" against
+        1.89 (1.26) with "dmp" (0.84, 0.55 for the joined trajectories).
+    dmp : DMP or ModifiedDMP, optional
+        Unfitted template for the encoding (overrides ``primitive``); default
+        ``JoinResult.to_dmp(primitive=primitive)`` (kernels by content, fitted on 10 samples
+        per kernel; its default rollout step is the database's ``dt``).
 
     Returns
     -------
     trajectory : Trajectory
         The joined trajectory, rest to rest, exactly from ``start`` to ``goal``.
-    primitive : DMP
-        The DMP fitted to it.
+    primitive : ModifiedDMP or DMP
+        The primitive fitted to it.
     report : SynthesisReport
 
     Raises
@@ -312,8 +333,8 @@ def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, 
     found: SearchResult = find_partial_paths(idx, None, s_a, s_b, level, max_climb)
     joined = join_nodes(idx, found.partial_paths, found.level, x_a, x_b, lam, duration_rule)
     traj = joined.trajectory
-    primitive = joined.to_dmp(template=dmp)
-    rollout = primitive.rollout()
+    encoded = joined.to_dmp(primitive=primitive, template=dmp)
+    rollout = encoded.rollout()
     report = SynthesisReport(
         partial_paths=[[int(n) for n in p] for p in found.partial_paths], level=found.level,
         found_level=found.found_level, levels_searched=list(found.levels_searched),
@@ -324,4 +345,4 @@ def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, 
         dmp_goal_error=float(np.linalg.norm(rollout.y[-1] - x_b)),
         fidelity_rmse=joined.fidelity_rmse, objective=joined.objective)
     return traj.with_meta(name="synthesized", level=found.level,
-                          found_level=found.found_level), primitive, report
+                          found_level=found.found_level), encoded, report

@@ -11,9 +11,13 @@ demonstrations in the graph and the expected number of new start -> goal connect
 series they form ``n_series`` new series of ``(n_starts - 1) * per_series`` movements.
 
 For every undemonstrated pair, :func:`~motorbase.database.synthesize.synthesize` searches the
-index, joins the partial paths and fits a DMP. A movement counts as *found* when the DMP
-rollout ends within ``goal_tolerance`` of the workspace size of its goal and neither the
-joined trajectory nor the rollout enters an obstacle.
+index, joins the partial paths and encodes the result as a primitive (config ``primitive``:
+``"modified"``, default, a :class:`~motorbase.ModifiedDMP`, Kulvicius et al. 2012, or
+``"dmp"``, the standard DMP). A movement counts as *found* when the primitive's rollout ends
+within ``goal_tolerance`` of the workspace size of its goal and neither the joined trajectory
+nor the rollout enters an obstacle. The standard DMP's spring pulls with ``alpha_z beta_z
+(g - y0) / tau^2`` at t = 0, which the fitted forcing term cancels only roughly: its rollouts
+reach 1.89x the demonstrations' peak jerk (defaults), the ModifiedDMP's 0.65x.
 
 Generalisation: per start region, the movements to all goals (synthesised) form a series;
 LWR (and GPR when scikit-learn is present) is fitted with the held-out object positions
@@ -21,9 +25,10 @@ left out and predicts them; the error is the RMSE on normalised time against the
 synthesised movement, relative to its range.
 
 Metrics: counts (``expected_new``, ``new_found``, ``new_not_found``), ``goal_error_pct_max``,
-``peak_jerk_ratio_*`` (new movement over the demonstrations' largest peak jerk; the joined
-trajectory and the DMP rollout), ``collisions``, ``reproduction_rmse_pct_max`` (demonstrated
-pairs synthesised again at the same level), ``generalisation_rmse_pct_*``, timings.
+``peak_jerk_ratio_*`` (new movement over the demonstrations' largest peak jerk: the joined
+trajectory; ``dmp_peak_jerk_ratio_*``: the primitive's rollout), ``collisions``,
+``reproduction_rmse_pct_max`` (demonstrated pairs synthesised again at the same level),
+``generalisation_rmse_pct_*``, timings.
 
 LASA part (config ``lasa``, extra ``data``; skipped with ``lasa_status`` saying why when the
 data set is not installed): the 7 demonstrations of every configured LASA shape
@@ -33,11 +38,12 @@ at the origin, so the shapes share the goal region. Queries: each shape's mean s
 the shared goal (``to_goal``), and each ordered pair of shapes whose mean starts are at
 least ``min_distance`` of the workspace apart, start of a -> start of b (``between``: no
 demonstration goes there, so the search climbs and joins partial paths of several shapes).
-A result is *found* when its DMP ends within ``goal_tolerance`` of the workspace size of
-its goal and *new* when it is also farther than ``new_threshold`` (RMS on normalised time)
-from every demonstration. Metrics ``lasa_*``: counts per family, goal errors (mm), peak
-jerk over the largest peak jerk of the demonstrations of the shapes involved, partial
-paths, timings; figure ``lasa_movements.png``: demonstrations beside the new movements.
+A result is *found* when its primitive's rollout (``lasa.primitive``) ends within
+``goal_tolerance`` of the workspace size of its goal and *new* when it is also farther than
+``new_threshold`` (RMS on normalised time) from every demonstration. Metrics ``lasa_*``:
+counts per family, goal errors (mm), peak jerk over the largest peak jerk of the
+demonstrations of the shapes involved, partial paths, timings; figure
+``lasa_movements.png``: demonstrations beside the new movements.
 """
 
 from __future__ import annotations
@@ -76,6 +82,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "start_noise_m": 0.003, "hub_noise_m": 0.002,
     "level": 6,                 # target level; the deepest levels hold mixed small leaves
     "lam": 0.1,                 # joining fidelity (see synthesize)
+    "primitive": "modified",    # encoding of the new movements: "modified" or "dmp"
     "goal_tolerance": 0.01,     # fraction of the workspace size
     "heldout": [[1, 1], [2, 3], [3, 2], [4, 1]],   # (series, object) left out per start
     "gpr": True,
@@ -86,6 +93,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
         "dt": 0.01,             # common step (s) every demonstration is resampled to
         "level": 11,            # target level (negative: from the deepest)
         "lam": 0.1,
+        "primitive": "modified",   # encoding: "modified" (ModifiedDMP) or "dmp"
         "max_between": None,    # cap on the ordered shape pairs start_a -> start_b
         "min_distance": 0.1,    # ... whose starts are this far apart (of the workspace size)
         "goal_tolerance": 0.01,   # fraction of the workspace size
@@ -152,7 +160,8 @@ def _discover(index, cfg, starts, goals, pairs, peak_demo, size, progress) -> di
     rows, times = [], []
     for i, (r, g) in enumerate(todo):
         t0 = time.perf_counter()
-        traj, dmp, rep = synthesize(index, starts[r], goals[g], level=cfg["level"], lam=cfg["lam"])
+        traj, dmp, rep = synthesize(index, starts[r], goals[g], level=cfg["level"], lam=cfg["lam"],
+                                    primitive=cfg["primitive"])
         times.append(time.perf_counter() - t0)
         rollout = dmp.rollout()
         hit = bool(collides(traj.y) or collides(rollout.y))
@@ -278,9 +287,10 @@ def _lasa_part(lc: dict[str, Any], progress: ProgressCallback | None) -> dict[st
     """All LASA shapes in one database; new movements to the shared goal and between shapes.
 
     Demonstrations keep their own steps in the store; ``build_index(dt=...)`` resamples them
-    onto one step. A result is *found* when its DMP rollout ends within ``goal_tolerance`` of
-    the workspace size of the goal, and *new* when it is also farther than ``new_threshold``
-    (RMS on normalised time, fraction of the workspace size) from every demonstration.
+    onto one step. A result is *found* when its primitive's rollout ends within
+    ``goal_tolerance`` of the workspace size of the goal, and *new* when it is also farther
+    than ``new_threshold`` (RMS on normalised time, fraction of the workspace size) from
+    every demonstration.
     """
     from ..database import MotionStore, SearchIndex, build_index
     from ..datasets import lasa
@@ -307,7 +317,8 @@ def _lasa_part(lc: dict[str, Any], progress: ProgressCallback | None) -> dict[st
     rows, new, times = [], [], []
     for k, (family, a, b, start, goal) in enumerate(queries):
         t1 = time.perf_counter()
-        traj, _, rep = synthesize(index, start, goal, level=lc["level"], lam=lc["lam"])
+        traj, _, rep = synthesize(index, start, goal, level=lc["level"], lam=lc["lam"],
+                                  primitive=lc["primitive"])
         times.append(time.perf_counter() - t1)
         ref = max(peak[a], peak[b]) if b is not None else peak[a]
         nearest = np.sqrt(np.mean(np.sum((reference - _time_normalised(traj.y, traj.t)) ** 2,
