@@ -46,6 +46,23 @@ def widths_from_centers(centers: np.ndarray, rule: str = "reference") -> np.ndar
     raise ParameterError(f"unknown width rule {rule!r}; choose one of {WIDTH_RULES}")
 
 
+def set_kernel_arrays(basis: object, what: str) -> None:
+    """Validate ``basis.centers`` / ``basis.widths`` and store read-only float copies.
+
+    Shared by the frozen basis dataclasses (Gaussian here, von Mises in :mod:`.vonmises`).
+    """
+    c = np.array(basis.centers, dtype=float)
+    h = np.array(basis.widths, dtype=float)
+    if c.ndim != 1 or c.shape != h.shape or c.size == 0:
+        raise ParameterError(f"centers {c.shape} and widths {h.shape} must be equal 1-D shapes")
+    if not (np.all(np.isfinite(c)) and np.all(np.isfinite(h)) and np.all(h > 0)):
+        raise ParameterError(f"{what} centres must be finite and widths finite and positive")
+    c.setflags(write=False)
+    h.setflags(write=False)
+    object.__setattr__(basis, "centers", c)
+    object.__setattr__(basis, "widths", h)
+
+
 @dataclass(frozen=True)
 class GaussianBasis:
     """Gaussian kernels ``psi_i(x) = exp(-h_i (x - c_i)^2)`` over a scalar phase.
@@ -62,16 +79,7 @@ class GaussianBasis:
     widths: np.ndarray = field(repr=False)
 
     def __post_init__(self) -> None:
-        c = np.asarray(self.centers, dtype=float)
-        h = np.asarray(self.widths, dtype=float)
-        if c.ndim != 1 or c.shape != h.shape or c.size == 0:
-            raise ParameterError(f"centers {c.shape} and widths {h.shape} must be equal 1-D shapes")
-        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(h)) and np.all(h > 0)):
-            raise ParameterError("basis centres must be finite and widths finite and positive")
-        c.setflags(write=False)
-        h.setflags(write=False)
-        object.__setattr__(self, "centers", c)
-        object.__setattr__(self, "widths", h)
+        set_kernel_arrays(self, "basis")
 
     @classmethod
     def from_centers(cls, centers: ArrayLike, rule: str = "reference") -> "GaussianBasis":

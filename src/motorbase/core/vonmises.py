@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
+from .basis import set_kernel_arrays
 
 __all__ = ["VonMisesBasis", "DEFAULT_WIDTH_FACTOR"]
 
@@ -45,16 +46,7 @@ class VonMisesBasis:
     widths: np.ndarray = field(repr=False)
 
     def __post_init__(self) -> None:
-        c = np.array(self.centers, dtype=float)
-        h = np.array(self.widths, dtype=float)
-        if c.ndim != 1 or c.shape != h.shape or c.size == 0:
-            raise ParameterError(f"centers {c.shape} and widths {h.shape} must be equal 1-D shapes")
-        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(h)) and np.all(h > 0)):
-            raise ParameterError("von Mises centres must be finite and widths finite and positive")
-        c.setflags(write=False)
-        h.setflags(write=False)
-        object.__setattr__(self, "centers", c)
-        object.__setattr__(self, "widths", h)
+        set_kernel_arrays(self, "von Mises")
 
     @classmethod
     def uniform(cls, n_basis: int, width_factor: float = DEFAULT_WIDTH_FACTOR) -> "VonMisesBasis":
