@@ -223,3 +223,26 @@ def test_bench_runs_script_and_passes_arguments(tmp_path, monkeypatch):
     res = invoke("bench", "--quick", "--no-results")
     assert res.exit_code == 3
     assert (script.parent / "args.txt").read_text() == "--quick --no-results"
+
+
+def test_fit_other_kinds_round_trip(tmp_path):
+    """Every --kind fits, saves and rolls out through the CLI (periodic and discrete demos)."""
+    import numpy as np
+
+    from motorbase import Trajectory, load_primitive
+
+    tp = np.linspace(0.0, 4.0, 1601)
+    periodic = Trajectory(tp, np.c_[np.sin(2 * np.pi * tp), 0.5 * np.cos(2 * np.pi * tp)])
+    periodic.to_csv(tmp_path / "periodic.csv")
+    t = np.linspace(0.0, 2.0, 801)
+    s = t / t[-1]
+    reach = Trajectory(t, np.c_[10 * s**3 - 15 * s**4 + 6 * s**5, s**2])
+    reach.to_csv(tmp_path / "reach.csv")
+    for kind, demo in (("modified", "reach.csv"), ("rhythmic", "periodic.csv")):
+        out = tmp_path / f"{kind}.json"
+        res = invoke("fit", tmp_path / demo, "-o", out, "--kind", kind, "--n-basis", "20")
+        assert res.exit_code == 0, res.output
+        prim = load_primitive(out)
+        assert type(prim).__name__ == {"modified": "ModifiedDMP", "rhythmic": "RhythmicDMP"}[kind]
+        res = invoke("rollout", out, "-o", tmp_path / f"{kind}.csv")
+        assert res.exit_code == 0, res.output

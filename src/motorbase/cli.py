@@ -53,7 +53,14 @@ EXIT_ERROR = 2
 PRIMITIVE_KINDS: dict[str, str] = {
     # --kind name -> class name in motorbase.primitives; one line per primitive type
     "dmp": "DMP",
+    "modified": "ModifiedDMP",
+    "quaternion": "QuaternionDMP",
+    "cartesian": "CartesianDMP",
+    "rhythmic": "RhythmicDMP",
+    "transient-rhythmic": "TransientRhythmicDMP",
 }
+# the hyper-parameter that --n-basis sets, where it is not called n_basis
+_BASIS_PARAM = {"TransientRhythmicDMP": "n_phase_basis"}
 
 app = typer.Typer(name="motorbase", no_args_is_help=True, add_completion=False,
                   help="motorbase: movement primitives, a motion database, coupling and "
@@ -282,7 +289,8 @@ def fit(
                                  f"choose one of {sorted(PRIMITIVE_KINDS)}")
         cls = getattr(primitives, PRIMITIVE_KINDS[kind])
         traj = _read_demo(demo_file)
-        params = {"n_basis": n_basis, **_parse_params(param or [])}
+        params = {_BASIS_PARAM.get(cls.__name__, "n_basis"): n_basis,
+                  **_parse_params(param or [])}
         try:
             prim = cls(**params)
         except TypeError as exc:
