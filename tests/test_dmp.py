@@ -258,5 +258,6 @@ def test_property_converges_and_reproduces(n_dims, duration, seed, goal_shift):
     assert rmse < 1e-2 * np.ptp(demo.y, axis=0).max()
     goal = dmp.goal_ + goal_shift
     out = dmp.rollout(goal=goal, duration=3 * dmp.tau_)
-    span = np.abs(goal - dmp.y0_).max() + np.abs(dmp.weights_).max() * 0 + 1e-12
-    assert np.abs(out.y[-1] - goal).max() < 1e-3 * max(span, np.ptp(demo.y, axis=0).max())
+    # spec 1.1(e): after 3 tau the error is below 1e-3 of the movement's scale
+    scale = max(np.abs(goal - dmp.y0_).max(), np.ptp(demo.y, axis=0).max())
+    assert np.abs(out.y[-1] - goal).max() < 1e-3 * scale
