@@ -292,6 +292,57 @@ def test_gap_rule_distance_over_mean_speed_at_least_three_steps():
     assert res.timeline.gaps[0] == 0.0 and res.timeline.gaps[-1] == 0.0
 
 
+def slow_gap_paths(curl: float = 0.02) -> list:
+    """Two slow, oblique partial paths 2 apart (0.5 units/s), then a fast one (4 units/s).
+
+    The shape of a benchmark query that overshot: the slow paths' mean speed makes the gap
+    between them long (3.1 s under the plain spec rule) for its distance.
+    """
+    step = 0.02
+    ta = step * np.arange(10)
+    sa = ta / ta[-1]
+    a = np.column_stack([0.02 * sa, 0.1 * sa + curl * np.sin(np.pi * sa)])
+    tb = step * np.arange(3)
+    b = np.column_stack([2.0 + 0.02 * tb / tb[-1], 0.1 - 0.02 * tb / tb[-1]])
+    tc = step * np.arange(12)
+    c = np.column_stack([2.1 + 0.8 * tc / tc[-1], 0.1 + 0.4 * tc / tc[-1]])
+    return [(ta, a), (tb, b), (tc, c)]
+
+
+def overshoot(res: JoinResult) -> tuple[float, float]:
+    """Excursion beyond the points' bounding box and range ratio, both over the largest range."""
+    pts = np.vstack([x for _, x in res.timeline.paths])
+    y, width = res.trajectory.y, float(np.ptp(pts, axis=0).max())
+    beyond = float(np.max(np.maximum(y - pts.max(axis=0), pts.min(axis=0) - y)))
+    return beyond / width, float(np.ptp(y, axis=0).max()) / width
+
+
+@pytest.mark.parametrize("curl", [0.0, 0.02, 0.04])
+def test_long_gap_between_slow_paths_does_not_overshoot(curl):
+    # the reproducer of the benchmark defect: under the plain rule (speed_band = inf) the
+    # bridge swings 1.0-1.2 ranges beyond the points' bounding box, the join 2x as wide
+    plain = min_jerk_join(slow_gap_paths(curl), dt=1e-3, lam=0.1, speed_band=np.inf)
+    assert plain.timeline.gaps[1] > 2.9 and overshoot(plain)[0] > 0.9
+    res = min_jerk_join(slow_gap_paths(curl), dt=1e-3, lam=0.1)
+    beyond, ratio = overshoot(res)
+    assert beyond <= 0.1 and ratio <= 1.1
+    assert np.all(np.isfinite(res.trajectory.y))
+
+
+def test_gap_speed_is_held_within_the_band_of_the_overall_pace():
+    paths = slow_gap_paths()
+    lengths = [np.sum(np.linalg.norm(np.diff(x, axis=0), axis=1)) for _, x in paths]
+    pace = sum(lengths) / sum(t[-1] - t[0] for t, _ in paths)
+    speeds = [ln / (t[-1] - t[0]) for ln, (t, _) in zip(lengths, paths)]
+    for band in (1.0, 1.5, 2.0, np.inf):
+        res = min_jerk_join(paths, dt=1e-3, lam=0.1, speed_band=band)
+        for k, (i, j) in enumerate([(0, 1), (1, 2)], start=1):
+            v = np.clip(0.5 * (speeds[i] + speeds[j]), pace / band, pace * band)
+            dist = np.linalg.norm(paths[j][1][0] - paths[i][1][-1])
+            assert res.timeline.gaps[k] == pytest.approx(max(dist / v, 3e-3), rel=1e-12)
+    assert linear_join(paths, dt=1e-3).n_steps == min_jerk_join(paths, dt=1e-3).trajectory.n_steps
+
+
 def test_accepts_trajectories():
     t = np.linspace(0, 0.3, 31)
     tr = Trajectory(t, np.c_[t, t**2])
@@ -306,6 +357,8 @@ def test_accepts_trajectories():
     ({"dt": 1.0}, "at least 8"),
     ({"start": [0.0, 0.0, 0.0]}, "start"),
     ({"min_gap_steps": 0}, "min_gap_steps"),
+    ({"speed_band": 0.5}, "speed_band"),
+    ({"speed_band": float("nan")}, "speed_band"),
 ])
 def test_bad_arguments(kwargs, match):
     with pytest.raises(ParameterError, match=match):
