@@ -32,21 +32,23 @@ Split ``dx/dt = A x + b (u(t) + N(y))`` with the linear DMP part ``A = [[0, 1], 
 * With ``k = 0`` and no ``u^A``/``u^I``, ``N = 0`` and each step *is* the exact DMP recurrence:
   the pair reproduces two independent DMP rollouts to rounding error.
 
-Everything is vectorised over a batch of ``B`` pairs; only time steps are looped.
+Everything is vectorised over a batch of ``B`` pairs; only time steps are looped. Plans live in
+:mod:`motorbase.agents._plan`, the ETDRK4 kernel in :mod:`motorbase.agents._etdrk4`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..core.lti import discretize, van_loan_chain
 from ..errors import ParameterError, TrajectoryError
 from ..primitives._base import as_positive
+from ._etdrk4 import _etd_weights, _integrate
+from ._plan import AgentPlan, plan_gains
 
 __all__ = ["AgentPlan", "ForceField", "InteractionTerm", "PairRollout", "SpringPair", "plan_gains"]
 
@@ -71,136 +73,6 @@ class InteractionTerm(Protocol):
     def observe(self, k: int, y: np.ndarray, spring: np.ndarray) -> None:
         """Called after step ``k`` with ``y`` (B, 2, n) and spring force on agent 1 (B, n) at t_{k+1}."""
         ...
-
-
-def _check_plan_array(a: np.ndarray, name: str) -> np.ndarray:
-    if a.ndim not in (2, 3) or a.shape[-2] < 2 or a.shape[-1] not in (2, 3):
-        raise ParameterError(f"AgentPlan.{name} must have shape (T, n) or (B, T, n) with T >= 2 and "
-                             f"n in (2, 3), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ParameterError(f"AgentPlan.{name} contains non-finite values")
-    return a
-
-
-@dataclass(frozen=True)
-class AgentPlan:
-    """An agent's plan on the uniform grid ``t_k = k dt``: moving target and forcing.
-
-    Parameters
-    ----------
-    r : ndarray, shape (T, n) or (B, T, n)
-        Moving target ``r(t)`` (m).
-    f : ndarray, same shape
-        Forcing ``f(t)`` (m/s^2), physical units (see the module docstring for DMP units).
-    dt : float
-        Grid step (s).
-    r_rate, f_rate : ndarray, same shape, optional
-        Time derivatives (for the cubic input hold); default ``numpy.gradient`` with
-        ``edge_order=2`` (exact for quadratic signals).
-    """
-
-    r: np.ndarray
-    f: np.ndarray
-    dt: float
-    r_rate: np.ndarray | None = None
-    f_rate: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        as_positive(self.dt, "AgentPlan.dt")
-        r = _check_plan_array(np.asarray(self.r, dtype=float), "r")
-        f = _check_plan_array(np.asarray(self.f, dtype=float), "f")
-        if f.shape != r.shape:
-            raise ParameterError(f"AgentPlan.f has shape {f.shape} but r has {r.shape}")
-        fields = {"r": r, "f": f}
-        for name, base in (("r_rate", r), ("f_rate", f)):
-            value = getattr(self, name)
-            rate = (np.gradient(base, self.dt, axis=-2, edge_order=2) if value is None
-                    else _check_plan_array(np.asarray(value, dtype=float), name))
-            if rate.shape != r.shape:
-                raise ParameterError(f"AgentPlan.{name} has shape {rate.shape}, expected {r.shape}")
-            fields[name] = rate
-        for name, value in fields.items():
-            value = np.array(value, dtype=float)
-            value.setflags(write=False)
-            object.__setattr__(self, name, value)
-
-    @classmethod
-    def from_function(cls, sample: Callable[[np.ndarray], tuple], n_steps: int,
-                      dt: float) -> AgentPlan:
-        """Plan from ``sample(t) -> (r, f)`` or ``(r, f, r_rate, f_rate)`` on ``t = dt * arange(n_steps)``.
-
-        This is how a fitted modified DMP becomes a plan (it samples its moving target and
-        gated forcing in physical units on the simulation grid).
-        """
-        t = as_positive(dt, "dt") * np.arange(int(n_steps))
-        out = tuple(sample(t))
-        if len(out) not in (2, 4):
-            raise ParameterError(f"sample(t) must return (r, f) or (r, f, r_rate, f_rate), got "
-                                 f"{len(out)} arrays")
-        return cls(*out[:2], dt, *out[2:])
-
-    @classmethod
-    def constant(cls, goal: ArrayLike, n_steps: int, dt: float) -> AgentPlan:
-        """Fixed target ``r = goal`` and no forcing (the end-of-movement system)."""
-        g = np.asarray(goal, dtype=float)
-        r = np.broadcast_to(g[..., None, :], g.shape[:-1] + (int(n_steps), g.shape[-1]))
-        return cls(r, np.zeros_like(r), dt, np.zeros_like(r), np.zeros_like(r))
-
-    @classmethod
-    def from_dmp(cls, dmp: Any, n_steps: int, y0: ArrayLike | None = None,
-                 goal: ArrayLike | None = None, tau: float | None = None,
-                 dt: float | None = None) -> AgentPlan:
-        """Exact plan of a fitted :class:`~motorbase.primitives.DMP` (``r = g``, ``f = s x sum phi w``).
-
-        Simulate it with ``alpha = dmp.alpha_z / tau`` and ``beta = dmp.beta / tau``
-        (:func:`plan_gains`).
-        """
-        y0, _, goal, tau, dt = dmp._defaults(y0, None, goal, tau, dt)
-        t = dt * np.arange(int(n_steps))
-        u, du = dmp.inputs(t, tau=tau, y0=y0, goal=goal)
-        stiff = dmp.alpha_z * dmp.beta
-        r = np.broadcast_to(goal, u.shape)
-        return cls(r, (u - stiff * goal) / tau**2, dt, np.zeros_like(u), du / tau**2)
-
-    @classmethod
-    def from_modified_dmp(cls, dmp: Any, n_steps: int, y0: ArrayLike | None = None,
-                          goal: ArrayLike | None = None, tau: float | None = None,
-                          dt: float | None = None) -> AgentPlan:
-        """Exact plan of a fitted :class:`~motorbase.primitives.modified_dmp.ModifiedDMP`.
-
-        Samples its moving target ``r(t) = y0 + (g - y0) rho(t/tau)`` and gated forcing on
-        ``t = dt * arange(n_steps)`` and converts them to physical units: ``f = sigma v f(s) /
-        tau^2``. Simulate with ``alpha = dmp.alpha_z / tau`` and ``beta = dmp.beta / tau``
-        (see :func:`plan_gains`); then ``k = 0`` reproduces ``dmp.rollout`` to rounding error.
-        """
-        dmp._check_fitted()
-        tau = dmp.tau_ if tau is None else as_positive(tau, "tau")
-        dt = dmp.dt_ if dt is None else as_positive(dt, "dt")
-        y0 = dmp.y0_ if y0 is None else np.asarray(y0, dtype=float)
-        goal = dmp.goal_ if goal is None else np.asarray(goal, dtype=float)
-        t = dt * np.arange(int(n_steps))
-        u, du = dmp.inputs(t, tau, y0, goal, dmp.forcing_scale(y0, goal))
-        rho, drho = dmp.target_system.profile(t, tau)
-        r = y0 + (goal - y0) * rho[:, None]
-        r_rate = (goal - y0) * drho[:, None]
-        stiff = dmp.alpha_z * dmp.beta
-        return cls(r, (u - stiff * r) / tau**2, dt, r_rate, (du - stiff * r_rate) / tau**2)
-
-    @property
-    def n_steps(self) -> int:
-        """Number of grid points T."""
-        return int(self.r.shape[-2])
-
-    @property
-    def n_dims(self) -> int:
-        """Spatial dimension n (2 or 3)."""
-        return int(self.r.shape[-1])
-
-    def inputs(self, alpha: float, beta: float) -> tuple[np.ndarray, np.ndarray]:
-        """Known input ``u = alpha beta r + f`` (m/s^2) and ``du/dt``, time axis first: (T, [B,] n)."""
-        u = alpha * beta * self.r + self.f
-        du = alpha * beta * self.r_rate + self.f_rate
-        return np.moveaxis(u, -2, 0), np.moveaxis(du, -2, 0)
 
 
 @dataclass(frozen=True)
@@ -268,15 +140,6 @@ class _FixedTerm:
 
     def observe(self, k: int, y: np.ndarray, spring: np.ndarray) -> None:
         return None
-
-
-def plan_gains(dmp: Any, tau: float | None = None) -> tuple[float, float]:
-    """Physical ``(alpha, beta)`` (1/s) of a DMP's ``tau dz/dt = alpha_z (beta_z (g - y) - z)``.
-
-    ``alpha = alpha_z / tau``, ``beta = beta_z / tau``; ``tau`` defaults to the demonstration's.
-    """
-    tau = dmp.tau_ if tau is None else as_positive(tau, "tau")
-    return dmp.alpha_z / tau, dmp.beta / tau
 
 
 class SpringPair:
@@ -418,7 +281,7 @@ class SpringPair:
                 bool(sizes))
 
 
-# ------------------------------------------------------------------- kernels
+# ---------------------------------------------- validation, spring law, coupling
 def _nonnegative(value: ArrayLike, name: str) -> float | np.ndarray:
     try:
         arr = np.asarray(value, dtype=float)
@@ -536,97 +399,3 @@ class _Coupling:
                     ua[:, a] = field.force(y[:, a])
             total = total + ua
         return total, f1, ua, acc
-
-
-def _etd_weights(alpha: float, beta: float, h: float) -> dict[str, Any]:
-    """Exact flows for h and h/2 and the ETDRK4 weights ``h phi_j(A h) b`` (Cox & Matthews 2002).
-
-    ``"inputs"`` (6, 4) maps ``[u_k, u'_k, u_k+1, u'_k+1]`` of a step to the input increments of
-    the full step and of both half steps (rows: full y, z; first half y, z; second half y, z).
-    The half steps use the cubic Hermite interpolant's mid-step value and slope
-    ``u_m = (u_k + u_k+1)/2 + h (u'_k - u'_k+1)/8``, ``u'_m = 3 (u_k+1 - u_k)/(2h) - (u'_k + u'_k+1)/4``.
-    """
-    full = discretize(alpha, beta, 1.0, h, "cubic")
-    half = discretize(alpha, beta, 1.0, h / 2, "cubic")
-    a_h = np.array([[0.0, 1.0], [-alpha * beta, -alpha]]) * h
-    _, p1, p2, p3 = van_loan_chain(a_h, np.array([0.0, h]), 2)   # h phi_1, h phi_2, h phi_3
-    eye = np.eye(4)
-    mid = np.array([0.5, 0.5, h / 8, -h / 8])
-    dmid = np.array([-1.5 / h, 1.5 / h, -0.25, -0.25])
-    g = lambda d, a, b, da, db: (np.outer(d.g0, a) + np.outer(d.g1, b) + np.outer(d.h0, da)
-                                 + np.outer(d.h1, db))
-    inputs = np.vstack([g(full, eye[0], eye[1], eye[2], eye[3]),
-                        g(half, eye[0], mid, eye[2], dmid), g(half, mid, eye[1], dmid, eye[3])])
-    inputs = inputs[:, [0, 2, 1, 3]]            # columns in the order u_k, u'_k, u_k+1, u'_k+1
-    return {"full": full.Ad, "half": half.Ad, "inputs": inputs, "q": half.acc_zoh,
-            "wu": p1 - 3 * p2 + 4 * p3, "wab": 2 * p2 - 4 * p3, "wc": 4 * p3 - p2}
-
-
-def _flow(ad: np.ndarray, y, z, v):
-    return ad[0, 0] * y + ad[0, 1] * z + v[0], ad[1, 0] * y + ad[1, 1] * z + v[1]
-
-
-def _stack_inputs(p1: AgentPlan, p2: AgentPlan, alpha: float, beta: float) -> np.ndarray:
-    """Known inputs and their rates of both agents, shape (T, 2 [u, u'], B', 2 [agent], n)."""
-    parts = []
-    for pair in zip(p1.inputs(alpha, beta), p2.inputs(alpha, beta)):
-        a, b = (x[:, None] if x.ndim == 2 else x for x in pair)
-        parts.append(np.stack(np.broadcast_arrays(a, b), axis=2))
-    return np.stack(parts, axis=1)
-
-
-def _etd_step(w, coupling, k: int, y, z, v, coef):
-    """One ETDRK4 step (Cox & Matthews 2002, eqs. 26-29) around the exact linear flows.
-
-    ``v`` (6, B', 2, n): input increments of the full step and both half steps; ``coef`` the
-    interaction coefficients held over the step. Returns ``y, z`` at ``t_k+1`` and ``N(y_k)``
-    with its parts.
-    """
-    h, q, half = coupling.dt, w["q"], w["half"]
-    first = coupling(y, coef, k * h)
-    n_n = first[0]
-    yh, zh = _flow(half, y, z, v[2:4])
-    ya, za = yh + q[0] * n_n, zh + q[1] * n_n
-    n_a = coupling(ya, coef, (k + 0.5) * h)[0]
-    n_b = coupling(yh + q[0] * n_a, coef, (k + 0.5) * h)[0]
-    yc = _flow(half, ya, za, v[4:6])[0] + q[0] * (2.0 * n_b - n_n)
-    n_c = coupling(yc, coef, (k + 1) * h)[0]
-    yf, zf = _flow(w["full"], y, z, v[0:2])
-    wu, wab, wc = w["wu"], w["wab"], w["wc"]
-    mid = n_a + n_b
-    return (yf + wu[0] * n_n + wab[0] * mid + wc[0] * n_c,
-            zf + wu[1] * n_n + wab[1] * mid + wc[1] * n_c, first)
-
-
-def _integrate(w, p1, p2, alpha, beta, y, z, coupling, n_steps):
-    """Time loop over the ETDRK4 steps; returns the recorded arrays with time first."""
-    ud = _stack_inputs(p1, p2, alpha, beta)
-    flat, step_shape = ud.reshape(n_steps, 2, -1), (6,) + ud.shape[2:]
-    shape = (n_steps,) + y.shape
-    ys, zs, ua_rec, ui_rec = np.empty(shape), np.empty(shape), np.zeros(shape), np.zeros(shape)
-    spring = np.zeros((n_steps, y.shape[0], y.shape[-1]))
-    ys[0], zs[0] = y, z
-    for k in range(n_steps - 1):
-        v = (w["inputs"] @ flat[k:k + 2].reshape(4, -1)).reshape(step_shape)
-        coef = coupling.coefficients(k)
-        y, z, (_, spring[k], ua, acc) = _etd_step(w, coupling, k, y, z, v, coef)
-        _record(k, ua, acc, coef, ua_rec, ui_rec)
-        coupling.check_step(ys[k], y, k * coupling.dt)
-        ys[k + 1], zs[k + 1] = y, z
-        if coupling.term is not None:
-            coupling.term.observe(k, y, coupling.spring(y, (k + 1) * coupling.dt))
-    last = n_steps - 1
-    coef = coupling.coefficients(last)
-    _, spring[last], ua, acc = coupling(y, coef, last * coupling.dt)
-    _record(last, ua, acc, coef, ua_rec, ui_rec)
-    return ys, zs, spring, ua_rec, ui_rec
-
-
-def _record(k, ua, acc, coef, ua_rec, ui_rec) -> None:
-    if ua is not None:
-        ua_rec[k] = ua
-    rho, offset = coef
-    if rho is not None:
-        ui_rec[k] = rho * acc
-    if offset is not None:
-        ui_rec[k] += offset

@@ -30,7 +30,8 @@ since ``rho`` is parallel to ``eta`` to first order. Local error O(h^3), global 
 (measured in tests/test_quaternion.py). About a fixed axis every cross product vanishes and
 ``log``/``exp`` commute, so the recurrence *is* the scalar DMP's exact discretisation:
 ``q(t) = exp(theta_DMP(t)/2 n)``. A single rollout and :class:`QuaternionDMPRunner` run one
-scalar kernel (:func:`_scalar_step`); batches run the numpy kernel :func:`chart_step`.
+scalar kernel (``_scalar_step``); batches run the numpy kernel :func:`chart_step` (both in
+:mod:`motorbase.primitives._quaternion_integrator`; the runner in ``_quaternion_runner``).
 
 Fitting
 -------
@@ -49,29 +50,25 @@ its derivative by ``numpy.gradient``. ``fit_method``:
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..core.coupling import resolve_coupling
-from ..core.lti import SpringDamperDiscretization
 from ..core.quaternion import (
     as_unit_quaternions,
     make_continuous,
     quat_error,
     quat_from_rotvec,
     quat_multiply,
-    right_jacobian_inv,
     sampled_angular_velocity,
 )
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
 from ._base import Primitive, as_positive, as_vector
-from ._dmp_runner import _DMPSource
-from ._runner import Runner
+from ._quaternion_integrator import _chart_rollout, chart_step, chart_step_constants
+from ._quaternion_runner import QuaternionDMPRunner
 from .dmp import DMP
 from .dmp import PRESETS as DMP_PRESETS
 
@@ -101,70 +98,6 @@ def _resample_in_goal_chart(t: np.ndarray, q: np.ndarray, dt: float):
     t_new = dt * np.arange(int(np.floor(t[-1] / dt + 1e-9)) + 1)
     r = CubicSpline(t, -quat_error(q[-1], q), axis=0)(t_new)
     return t_new, make_continuous(quat_multiply(quat_from_rotvec(r), q[-1]))
-
-
-# ---------------------------------------------------------------------- integrator kernels
-def chart_step_constants(disc: SpringDamperDiscretization, stiffness: float) -> tuple:
-    """Scalars of one step (``stiffness = alpha_z beta_z``): ``Ad - I`` row 0, ``Ad`` row 1,
-    ramp weights, velocity/acceleration hold weights, ``stiffness dt / tau``."""
-    ad = disc.Ad
-    ramp = disc.g1 + (disc.h0 + disc.h1) / disc.dt      # exact response to a 0 -> U ramp input
-    return tuple(float(c) for c in (ad[0, 0] - 1.0, ad[0, 1], ad[1, 0], ad[1, 1], ramp[0],
-                                    ramp[1], disc.vel_zoh[0], disc.vel_zoh[1], disc.acc_zoh[0],
-                                    disc.acc_zoh[1], stiffness * disc.dt / disc.tau))
-
-
-def chart_step(consts: tuple, e: np.ndarray, eta: np.ndarray, v0: np.ndarray, v1: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """One integrator step for a batch, shapes (..., 3): return ``rho`` and ``eta_{k+1}``.
-
-    ``v0``, ``v1``: the DMP's input increments of this step; apply ``q <- exp(rho/2) * q``.
-    """
-    a00m1, a01, a10, a11, r0, r1, _, _, _, _, gain = consts
-    ramp_u = -gain * right_jacobian_inv(e, eta, minus_identity=True)
-    rho = -a00m1 * e + a01 * eta + v0 + r0 * ramp_u
-    return rho, -a10 * e + a11 * eta + v1 + r1 * ramp_u
-
-
-def _scalar_step(consts: tuple, q: tuple, g: tuple, eta: tuple, v0, v1, c_v=None, c_a=None):
-    """:func:`chart_step` plus the quaternion update, in Python floats (one member).
-
-    Returns ``(q_{k+1}, eta_{k+1})`` as tuples; ``c_v``, ``c_a``: held coupling or None.
-    """
-    a00m1, a01, a10, a11, r0, r1, vv0, vv1, va0, va1, gain = consts
-    qw, qx, qy, qz = q
-    gw, gx, gy, gz = g
-    pw = gw * qw + gx * qx + gy * qy + gz * qz            # p = g * conj(q), then w >= 0
-    px = -gw * qx + gx * qw - gy * qz + gz * qy
-    py = -gw * qy + gx * qz + gy * qw - gz * qx
-    pz = -gw * qz - gx * qy + gy * qx + gz * qw
-    if pw < 0.0:
-        pw, px, py, pz = -pw, -px, -py, -pz
-    nu = math.sqrt(px * px + py * py + pz * pz)
-    f = 2.0 * (math.atan2(nu, pw) / nu) if nu > 0.0 else 0.0
-    ex, ey, ez = f * px, f * py, f * pz                    # e = 2 log(p)
-    hx, hy, hz = eta if c_v is None else (eta[0] + c_v[0], eta[1] + c_v[1], eta[2] + c_v[2])
-    a2 = ex * ex + ey * ey + ez * ez
-    a = math.sqrt(a2)
-    coef = 1.0 / 12.0 + a2 / 720.0 if a < 1e-3 else 1.0 / a2 - 0.5 / (a * math.tan(0.5 * a))
-    cx, cy, cz = ey * hz - ez * hy, ez * hx - ex * hz, ex * hy - ey * hx
-    dx, dy, dz = ey * cz - ez * cy, ez * cx - ex * cz, ex * cy - ey * cx
-    u = (-gain * (0.5 * cx + coef * dx), -gain * (0.5 * cy + coef * dy),
-         -gain * (0.5 * cz + coef * dz))
-    e, h = (ex, ey, ez), eta
-    rho = [-a00m1 * e[i] + a01 * h[i] + v0[i] + r0 * u[i] for i in range(3)]
-    eta_next = [-a10 * e[i] + a11 * h[i] + v1[i] + r1 * u[i] for i in range(3)]
-    for c, w0, w1 in ((c_v, vv0, vv1), (c_a, va0, va1)):
-        if c is not None:
-            rho = [rho[i] + w0 * c[i] for i in range(3)]
-            eta_next = [eta_next[i] + w1 * c[i] for i in range(3)]
-    sx, sy, sz = 0.5 * rho[0], 0.5 * rho[1], 0.5 * rho[2]  # exp(rho/2) * q
-    th = math.sqrt(sx * sx + sy * sy + sz * sz)
-    s = math.sin(th) / th if th > 0.0 else 1.0
-    ew, sx, sy, sz = math.cos(th), s * sx, s * sy, s * sz
-    q_next = (ew * qw - sx * qx - sy * qy - sz * qz, ew * qx + sx * qw + sy * qz - sz * qy,
-              ew * qy - sx * qz + sy * qw + sz * qx, ew * qz + sx * qy - sy * qx + sz * qw)
-    return q_next, tuple(eta_next)
 
 
 def _pure(v: np.ndarray) -> np.ndarray:
@@ -371,13 +304,7 @@ class QuaternionDMP(Primitive):
         disc = self._chart.discretization(tau, dt)
         v = disc.input_terms(*self._inputs(q0, goal, tau, dt, n, weights))
         consts = chart_step_constants(disc, self.alpha_z * self._chart.beta)
-        q = np.empty((n,) + q0.shape)
-        eta = np.empty((n,) + eta0.shape)
-        q[0], eta[0] = q0, eta0
-        for k in range(n - 1):
-            rho, eta[k + 1] = chart_step(consts, quat_error(goal, q[k]), eta[k], v[k, 0], v[k, 1])
-            q[k + 1] = quat_multiply(quat_from_rotvec(rho), q[k])
-        return q, eta
+        return _chart_rollout(consts, q0, eta0, goal, v, n)
 
     def rollout(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
                 goal: ArrayLike | None = None, tau: float | None = None, dt: float | None = None,
@@ -492,93 +419,3 @@ class QuaternionDMP(Primitive):
         self.tau_ = as_positive(learned["tau"], "tau")
         self.dt_ = as_positive(learned["dt"], "dt")
         self._chart.weights_ = self.weights_ = w
-
-
-class QuaternionDMPRunner(Runner):
-    """Step-by-step orientation DMP: ``step(coupling) -> (q (4,), omega (3,) rad/s)``.
-
-    Reuses :class:`~motorbase.primitives.Runner`'s chunked input schedule (the chart DMP's
-    forcing input) and runs :func:`_scalar_step`, the arithmetic of ``rollout``. ``goal`` and
-    ``tau`` may change between steps (phase kept; a tau change keeps omega continuous).
-    """
-
-    def __init__(self, chart: DMP, q0: np.ndarray, omega0: np.ndarray, goal: np.ndarray,
-                 tau: float, dt: float, unit_tol: float = 1e-3) -> None:
-        self._chart, self._unit_tol = chart, unit_tol
-        self._q_start, self._tau = q0.copy(), tau
-        self._qt, self._gt = tuple(q0.tolist()), tuple(goal.tolist())
-        self._eta = tuple((tau * omega0).tolist())
-        disc = chart.discretization(tau, dt)
-        e0 = quat_error(goal, q0)
-        super().__init__(disc, _DMPSource(chart, -e0, np.zeros(3), tau, 1.0), -e0, tau * omega0)
-        self._consts = chart_step_constants(disc, chart.alpha_z * chart.beta)
-        self._c_v_t: tuple | None = None
-
-    @property
-    def y(self) -> np.ndarray:
-        """Current orientation (unit quaternion [w, x, y, z]), shape (4,)."""
-        return np.array(self._qt)
-
-    @property
-    def yd(self) -> np.ndarray:
-        """Current angular velocity ``(eta + c_v) / tau`` (rad/s, world frame), shape (3,)."""
-        eta = self._eta if self._c_v_t is None else [a + b for a, b in zip(self._eta, self._c_v_t)]
-        return np.array(eta) * self._inv_tau
-
-    @property
-    def goal(self) -> np.ndarray:
-        """Current goal orientation, shape (4,)."""
-        return np.array(self._gt)
-
-    @goal.setter
-    def goal(self, value: ArrayLike) -> None:
-        goal = as_unit_quaternions(as_vector(value, 4, "goal"), "goal", self._unit_tol)
-        self._gt = tuple(goal.tolist())
-        e0 = quat_error(goal, self._q_start)
-        self._rebase(self._disc, _DMPSource(self._chart, -e0, np.zeros(3), self._tau, self.phase))
-
-    @property
-    def tau(self) -> float:
-        """Current temporal scaling (s)."""
-        return self._tau
-
-    @tau.setter
-    def tau(self, value: float) -> None:
-        tau = as_positive(value, "tau")
-        phase, scale = self.phase, tau / self._tau
-        e0 = quat_error(self.goal, self._q_start)
-        self._tau = tau
-        self._eta = tuple(scale * c for c in self._eta)
-        self._rebase(self._chart.discretization(tau, self.dt),
-                     _DMPSource(self._chart, -e0, np.zeros(3), tau, phase), scale)
-
-    def _rebase(self, disc, source, z_scale: float = 1.0) -> None:
-        super()._rebase(disc, source, z_scale)
-        self._consts = chart_step_constants(disc, self._chart.alpha_z * self._chart.beta)
-
-    def step(self, coupling: Any = None) -> tuple[np.ndarray, np.ndarray]:
-        """Advance one step of ``dt``; return ``(q (4,), omega (3,) rad/s)``.
-
-        Parameters
-        ----------
-        coupling : None, (c_v, c_a) or CouplingTerm, optional
-            Held over the step (see :meth:`QuaternionDMP.rollout`); a CouplingTerm is
-            evaluated at the state before the step.
-        """
-        if self._j >= self._V.shape[0]:
-            self._refill()
-            self._v_list = self._V.tolist()
-        c_v = c_a = None
-        if coupling is not None:
-            if callable(coupling):
-                coupling = coupling(self.t, self.phase, self.y, self.yd)
-            omega = self.yd
-            c_v, c_a = (None if c is None else tuple(c.tolist())
-                        for c in resolve_coupling(coupling, self.t, self.phase, omega, omega))
-        v = self._v_list[self._j]
-        self._qt, self._eta = _scalar_step(self._consts, self._qt, self._gt, self._eta,
-                                           v[0], v[1], c_v, c_a)
-        self._c_v_t = c_v
-        self._j += 1
-        self._k += 1
-        return np.array(self._qt), self.yd
