@@ -34,6 +34,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import numpy as np
+from _machine import load_average
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
@@ -168,7 +169,7 @@ def _markdown(batch, ref, acc, mode: str) -> str:
              f"- **date**: {now}", f"- **python**: {platform.python_version()}",
              f"- **numpy**: {np.__version__}", f"- **cores**: {os.cpu_count()}",
              f"- **OPENBLAS_NUM_THREADS**: {os.environ.get('OPENBLAS_NUM_THREADS')}",
-             f"- **load average at start**: {' / '.join(f'{x:.2f}' for x in os.getloadavg())}",
+             f"- **load average at start**: {load_average()}",
              f"- **mode**: {mode}", "",
              ("Scheme: exact linear DMP flow (cubic input hold) + ETDRK4 for spring, obstacle and "
               "interaction terms, dt = 1 ms. Target: 1000 pairs x 1000 steps in < 5 s."), "",

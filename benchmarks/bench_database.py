@@ -48,6 +48,7 @@ import tracemalloc
 from pathlib import Path
 
 import numpy as np
+from _machine import cpu_model, load_average
 
 HERE = Path(__file__).resolve().parent
 RESULTS_PATH = HERE / "RESULTS_database.md"
@@ -184,7 +185,7 @@ def run_synth(n_frames: int, tmp: Path) -> dict:
             "partial_paths_max": int(levels[:, 1].max()),
             "goal_error_max": float(errors[:, 0].max()),
             "dmp_goal_error_max": float(errors[:, 1].max()),
-            "load": " / ".join(f"{v:.2f}" for v in os.getloadavg())}
+            "load": load_average()}
 
 
 def run_synth_child(n_frames: int, one_thread: bool) -> dict:
@@ -264,9 +265,8 @@ def report(rows: list[dict], synth: list[dict] | None = None) -> str:
 
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=HERE, text=True,
                             capture_output=True, check=False).stdout.strip() or "unknown"
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text()
-                .splitlines() if ln.startswith("model name")), platform.processor())
-    load = " / ".join(f"{v:.2f}" for v in os.getloadavg())
+    cpu = cpu_model()
+    load = load_average()
     big = [r for r in rows if r["n_frames"] >= 1_000_000]
     verdict = [f"- **target at {r['n_frames']:,} frames**: tree + graphs "
                f"{r['t_tree'] + r['t_graphs']:.1f} s (<= 60 s: "

@@ -43,6 +43,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import numpy as np
+from _machine import cpu_model, load_average
 import peers
 
 HERE = Path(__file__).resolve().parent
@@ -375,17 +376,6 @@ def _version(dist: str) -> str:
         return "not installed"
 
 
-def cpu_model() -> str:
-    """CPU model name from /proc/cpuinfo."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def git_revision() -> str:
     """Short HEAD commit of the repo (plus '+dirty'), or a note that there is none."""
     try:
@@ -430,7 +420,7 @@ def environment() -> dict[str, str]:
         "MKL_NUM_THREADS",
     ):
         env[var] = os.environ.get(var, "unset")
-    env["load average at start (1/5/15 min)"] = " / ".join(f"{x:.2f}" for x in os.getloadavg())
+    env["load average at start (1/5/15 min)"] = load_average()
     try:
         env["movement_primitives cython steps"] = ", ".join(peers.check_cython_step_functions())
     except ImportError as exc:

@@ -31,6 +31,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _machine import cpu_model, load_average
 
 HERE = Path(__file__).resolve().parent
 RESULTS_PATH = HERE / "RESULTS_recognition.md"
@@ -82,7 +83,7 @@ def run_one(n_frames: int) -> dict:
             "max_us": float(us.max()), "candidates_median": float(np.median(cands)),
             "candidates_max": int(max(cands)), "descent_steps_mean": float(np.mean(depth)),
             "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-            "load": " / ".join(f"{v:.2f}" for v in os.getloadavg())}
+            "load": load_average()}
 
 
 def run_child(n_frames: int) -> dict:
@@ -104,16 +105,6 @@ def _version() -> str:
     except OSError:
         sha = ""
     return f"{motorbase.__version__} ({sha})" if sha else motorbase.__version__
-
-
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def table(rows: list[dict]) -> str:
@@ -144,11 +135,11 @@ def report(rows: list[dict]) -> str:
     import scipy
 
     now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    load = " / ".join(f"{v:.2f}" for v in os.getloadavg())
+    load = load_average()
     return f"""# Online recognition benchmark (per-frame `Recognizer.update`)
 
 - **date**: {now}
-- **cpu**: {_cpu()}, **cores**: {os.cpu_count()}
+- **cpu**: {cpu_model()}, **cores**: {os.cpu_count()}
 - **python**: {platform.python_version()}, **numpy**: {np.__version__}, **scipy**: {scipy.__version__}, **motorbase**: {_version()}
 - **load average at the end (1/5/15 min)**: {load} (the machine is shared; other work running at the same time slows every row)
 
