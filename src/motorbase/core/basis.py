@@ -22,7 +22,8 @@ from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
 
-__all__ = ["GaussianBasis", "WIDTH_RULES", "widths_from_centers"]
+__all__ = ["GaussianBasis", "WIDTH_RULES", "widths_from_centers", "normalize_log_activations",
+           "normalized_slope"]
 
 WIDTH_RULES = ("reference", "jsi", "overlap")
 
@@ -44,6 +45,24 @@ def widths_from_centers(centers: np.ndarray, rule: str = "reference") -> np.ndar
         sigma = 0.5 * spacing / np.sqrt(-2.0 * np.log(0.7))
         return 1.0 / (2.0 * sigma**2)
     raise ParameterError(f"unknown width rule {rule!r}; choose one of {WIDTH_RULES}")
+
+
+def normalize_log_activations(log_a: np.ndarray) -> np.ndarray:
+    """``exp(log_a)`` normalised over the last axis, by log-sum-exp (never divides by 0).
+
+    Modifies ``log_a`` in place; returns rows that sum to 1.
+    """
+    log_a -= log_a.max(axis=-1, keepdims=True)
+    a = np.exp(log_a, out=log_a)
+    return a / a.sum(axis=-1, keepdims=True)
+
+
+def normalized_slope(phi: np.ndarray, log_slope: np.ndarray) -> np.ndarray:
+    """Derivative of normalised kernels: ``d phi_i = phi_i (g_i - sum_j phi_j g_j)``.
+
+    ``log_slope`` holds ``g_i``, the derivative of ``log psi_i`` with respect to the phase.
+    """
+    return phi * (log_slope - np.sum(phi * log_slope, axis=-1, keepdims=True))
 
 
 def set_kernel_arrays(basis: object, what: str) -> None:
@@ -101,10 +120,7 @@ class GaussianBasis:
 
     def normalized(self, x: ArrayLike) -> np.ndarray:
         """``phi_i(x) = psi_i(x) / sum_j psi_j(x)``, shape ``x.shape + (N,)``; rows sum to 1."""
-        log_a = self._log_activations(np.asarray(x, dtype=float))
-        log_a -= log_a.max(axis=-1, keepdims=True)
-        a = np.exp(log_a)
-        return a / a.sum(axis=-1, keepdims=True)
+        return normalize_log_activations(self._log_activations(np.asarray(x, dtype=float)))
 
     def normalized_with_slope(self, x: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """``phi(x)`` and ``d phi / dx``, each shape ``x.shape + (N,)``.
@@ -113,6 +129,4 @@ class GaussianBasis:
         """
         x = np.asarray(x, dtype=float)
         phi = self.normalized(x)
-        g = -2.0 * self.widths * (x[..., None] - self.centers)
-        slope = phi * (g - np.sum(phi * g, axis=-1, keepdims=True))
-        return phi, slope
+        return phi, normalized_slope(phi, -2.0 * self.widths * (x[..., None] - self.centers))

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
-from .basis import set_kernel_arrays
+from .basis import normalize_log_activations, normalized_slope, set_kernel_arrays
 
 __all__ = ["VonMisesBasis", "DEFAULT_WIDTH_FACTOR"]
 
@@ -73,10 +73,7 @@ class VonMisesBasis:
 
     def normalized(self, phi: ArrayLike) -> np.ndarray:
         """``phi_i = psi_i / sum_j psi_j``, shape ``phi.shape + (N,)``; rows sum to 1."""
-        log_a = self._log_activations(np.asarray(phi, dtype=float))
-        log_a -= log_a.max(axis=-1, keepdims=True)
-        a = np.exp(log_a)
-        return a / a.sum(axis=-1, keepdims=True)
+        return normalize_log_activations(self._log_activations(np.asarray(phi, dtype=float)))
 
     def normalized_with_slope(self, phi: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Normalised kernels and their derivative with respect to the angle.
@@ -91,6 +88,5 @@ class VonMisesBasis:
         """
         phi = np.asarray(phi, dtype=float)
         values = self.normalized(phi)
-        g = -self.widths * np.sin(phi[..., None] - self.centers)
-        slope = values * (g - np.sum(values * g, axis=-1, keepdims=True))
-        return values, slope
+        log_slope = -self.widths * np.sin(phi[..., None] - self.centers)
+        return values, normalized_slope(values, log_slope)
