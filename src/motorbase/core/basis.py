@@ -47,22 +47,33 @@ def widths_from_centers(centers: np.ndarray, rule: str = "reference") -> np.ndar
     raise ParameterError(f"unknown width rule {rule!r}; choose one of {WIDTH_RULES}")
 
 
+_LOG_FLOOR = -700.0   # exp(-700) = 9.9e-305: still a normal double
+
+
 def normalize_log_activations(log_a: np.ndarray) -> np.ndarray:
     """``exp(log_a)`` normalised over the last axis, by log-sum-exp (never divides by 0).
 
-    Modifies ``log_a`` in place; returns rows that sum to 1.
+    Works in place on ``log_a`` and returns it, rows summing to 1. Shifted log activations
+    below -700 are raised to -700 before ``exp``: that changes no activation by more than
+    1e-304 (relative to the row's largest, 1), but keeps ``exp`` off its subnormal path,
+    which is about 9x slower (measured on a (4248, 100) array: 3.2 ms against 0.37 ms).
     """
     log_a -= log_a.max(axis=-1, keepdims=True)
+    np.maximum(log_a, _LOG_FLOOR, out=log_a)
     a = np.exp(log_a, out=log_a)
-    return a / a.sum(axis=-1, keepdims=True)
+    a /= a.sum(axis=-1, keepdims=True)
+    return a
 
 
 def normalized_slope(phi: np.ndarray, log_slope: np.ndarray) -> np.ndarray:
     """Derivative of normalised kernels: ``d phi_i = phi_i (g_i - sum_j phi_j g_j)``.
 
-    ``log_slope`` holds ``g_i``, the derivative of ``log psi_i`` with respect to the phase.
+    ``log_slope`` holds ``g_i``, the derivative of ``log psi_i`` with respect to the phase;
+    it is overwritten with the result, which is returned.
     """
-    return phi * (log_slope - np.sum(phi * log_slope, axis=-1, keepdims=True))
+    log_slope -= np.einsum("...i,...i->...", phi, log_slope)[..., None]
+    log_slope *= phi
+    return log_slope
 
 
 def set_kernel_arrays(basis: object, what: str) -> None:
@@ -112,7 +123,10 @@ class GaussianBasis:
         return int(self.centers.size)
 
     def _log_activations(self, x: np.ndarray) -> np.ndarray:
-        return -self.widths * (x[..., None] - self.centers) ** 2
+        log_a = np.subtract.outer(x, self.centers)      # one array, updated in place
+        np.square(log_a, out=log_a)
+        log_a *= -self.widths
+        return log_a
 
     def activations(self, x: ArrayLike) -> np.ndarray:
         """Unnormalised ``psi_i(x)``, shape ``x.shape + (N,)``."""
@@ -129,4 +143,6 @@ class GaussianBasis:
         """
         x = np.asarray(x, dtype=float)
         phi = self.normalized(x)
-        return phi, normalized_slope(phi, -2.0 * self.widths * (x[..., None] - self.centers))
+        log_slope = np.subtract.outer(x, self.centers)
+        log_slope *= -2.0 * self.widths
+        return phi, normalized_slope(phi, log_slope)

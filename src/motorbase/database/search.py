@@ -202,6 +202,27 @@ def _positions_in(path: np.ndarray, values: np.ndarray) -> np.ndarray:
     return np.where(path[order][at] == values, order[at], -1)
 
 
+def _submatrix(matrix: sp.csr_matrix, keep: np.ndarray) -> sp.csr_matrix:
+    """``matrix[keep][:, keep]`` for sorted distinct ``keep`` (CSR arrays, no sparse indexing).
+
+    Equal to scipy's fancy indexing, without its per-call validation (a refinement takes
+    one per level, so that overhead was a large part of a search's time).
+    """
+    indptr, indices = matrix.indptr, matrix.indices
+    first, counts = indptr[keep], np.diff(indptr)[keep]
+    total = int(counts.sum())
+    offsets = np.repeat(first - np.cumsum(counts) + counts, counts) + np.arange(total)
+    remap = np.full(matrix.shape[1], -1, dtype=np.int64)
+    remap[keep] = np.arange(keep.size)
+    cols = remap[indices[offsets]]
+    inside = cols >= 0
+    row_of = np.repeat(np.arange(keep.size), counts)[inside]
+    new_ptr = np.zeros(keep.size + 1, dtype=np.int64)
+    np.cumsum(np.bincount(row_of, minlength=keep.size), out=new_ptr[1:])
+    return sp.csr_matrix((matrix.data[offsets][inside], cols[inside], new_ptr),
+                         shape=(keep.size, keep.size))
+
+
 def _refine(index: SearchIndex, parent_path: np.ndarray, level: int, start_child: int | None,
             goal_child: int | None) -> list[np.ndarray]:
     """Refine one partial path of ``level`` into partial paths of ``level + 1`` (spec 2.2 c).
@@ -219,7 +240,7 @@ def _refine(index: SearchIndex, parent_path: np.ndarray, level: int, start_child
         if extra is not None:
             pos[index.graphs.local(child, extra)[0]] = value
     corridor = np.flatnonzero(pos >= 0)
-    sub = index.costs(child)[corridor][:, corridor]
+    sub = _submatrix(index.costs(child), corridor)
     cpos = pos[corridor]
     where = {int(n): i for i, n in enumerate(corridor)}
     loc = (lambda g: where[int(index.graphs.local(child, g)[0])])
