@@ -11,7 +11,14 @@ from hypothesis import strategies as st
 
 from motorbase import DMP, Trajectory
 from motorbase.errors import MissingExtraError, NotFittedError, ParameterError, TrajectoryError
-from motorbase.generalize import Generalizer, default_bandwidth, normalize_examples
+from motorbase.generalize import (
+    BANDWIDTH_FACTORS,
+    Generalizer,
+    LocallyWeightedRegression,
+    default_bandwidth,
+    lwr_output_scale,
+    normalize_examples,
+)
 
 GRID = np.c_[np.meshgrid(np.linspace(0.2, 0.6, 5), np.linspace(-0.2, 0.2, 5))[0].ravel(),
              np.meshgrid(np.linspace(0.2, 0.6, 5), np.linspace(-0.2, 0.2, 5))[1].ravel()]
@@ -63,10 +70,12 @@ def affine_examples(queries: np.ndarray, seed: int = 0):
 
 
 # ------------------------------------------------------------------- LWR properties
-@pytest.mark.parametrize("factor", [0.5, 1.0, 5.0, 100.0])
+@pytest.mark.parametrize("factor", [0.5, 1.0, 5.0, 100.0, None])
 def test_lwr_reproduces_affine_outputs_for_any_bandwidth(factor):
+    # None: the bandwidth chosen by leave-one-out
     examples, (slope, offset, dur_slope, dur_offset) = affine_examples(GRID)
-    gen = Generalizer("lwr", n_samples=40, bandwidth=factor * 0.1).fit(GRID, examples)
+    bandwidth = None if factor is None else factor * 0.1
+    gen = Generalizer("lwr", n_samples=40, bandwidth=bandwidth).fit(GRID, examples)
     for q in np.random.default_rng(1).uniform([0.2, -0.2], [0.6, 0.2], (10, 2)):
         z = gen.predict_outputs(q)[0]
         expected = np.r_[slope @ q + offset, dur_offset + dur_slope @ q]
@@ -117,6 +126,151 @@ def test_training_query_reproduces_its_example(method):
         span = np.ptp(ref, axis=0).max()
         assert np.sqrt(np.mean(np.sum((pred.y - ref) ** 2, axis=1))) < 1e-3 * span
         assert pred.duration == pytest.approx(examples[k].duration, rel=1e-3)
+
+
+def quadratic_outputs(queries: np.ndarray, seed: int, p: int = 7) -> tuple[np.ndarray, object]:
+    """Outputs (K, p) that are full quadratics in the 2-D query, and the function itself."""
+    rng = np.random.default_rng(seed)
+    c0, c1, c2 = rng.normal(size=p), rng.normal(size=(p, 2)), rng.normal(size=(p, 2, 2))
+
+    def f(q):
+        q = np.atleast_2d(q)
+        return c0 + q @ c1.T + np.einsum("qi,pij,qj->qp", q, c2, q)
+    return f(queries), f
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000), st.sampled_from([1.0, 2.0, 5.0, None]))
+def test_lwr_degree_2_reproduces_quadratic_outputs(seed, factor):
+    # local quadratic: exact for quadratics whenever the kernel sees 3 values per dimension;
+    # without a ridge to rounding, with the default relative ridge 1e-8 to its bias, which
+    # grows with the condition number of X^T A X (wide kernels: large u^4 terms)
+    outputs, f = quadratic_outputs(GRID, seed)
+    bandwidth = None if factor is None else factor * 0.1
+    q = np.random.default_rng(seed).uniform([0.25, -0.15], [0.55, 0.15], (5, 2))
+    for ridge, tol in ((0.0, 1e-9), (1e-8, 1e-5)):
+        model = LocallyWeightedRegression(bandwidth, ridge=ridge, degree=2).fit(GRID, outputs)
+        assert np.max(np.abs(model.predict(q) - f(q))) < tol * np.abs(f(q)).max()
+    # ... and the local linear model is not (the test is not vacuous)
+    linear = LocallyWeightedRegression(bandwidth, degree=1).fit(GRID, outputs)
+    assert np.max(np.abs(linear.predict(q) - f(q))) > 1e-3 * np.abs(f(q)).max()
+
+
+def smooth_1d(q: np.ndarray) -> np.ndarray:
+    return np.c_[np.sin(3 * q[:, 0]), np.cos(2 * q[:, 0]) + q[:, 0] ** 2, np.exp(q[:, 0])]
+
+
+@pytest.mark.parametrize("degree", [1, 2])
+def test_loo_bandwidth_beats_bad_fixed_bandwidths(degree):
+    queries = np.linspace(0.0, 1.0, 12)[:, None]
+    dense = np.linspace(0.0, 1.0, 201)[:, None]
+
+    def error(model):
+        return np.sqrt(np.mean((model.predict(dense) - smooth_1d(dense)) ** 2))
+    chosen = LocallyWeightedRegression(degree=degree).fit(queries, smooth_1d(queries))
+    h = default_bandwidth(queries)
+    fixed = {c: error(LocallyWeightedRegression(c * h, degree=degree)
+                      .fit(queries, smooth_1d(queries))) for c in BANDWIDTH_FACTORS}
+    assert chosen.bandwidth_ / h in np.asarray(BANDWIDTH_FACTORS)
+    assert error(chosen) < 0.1 * fixed[8.0]                     # far too wide: a global fit
+    # close to the best factor of the grid in hindsight (measured 1.0x and 1.38x)
+    assert error(chosen) <= 1.5 * min(fixed.values())
+    if degree == 2:
+        assert error(chosen) < 0.1 * fixed[0.25]                # far too narrow
+
+
+def routes_example(seed: int = 3):
+    """Outputs smooth along q_0, changing abruptly from row to row of q_1 (like routes)."""
+    x, y = np.meshgrid(np.linspace(0, 1, 6), np.linspace(0, 1, 5))
+    queries = np.c_[x.ravel(), y.ravel()]
+    offsets = np.random.default_rng(seed).normal(size=(5, 3))
+
+    def f(q):
+        row = np.round(q[:, 1] * 4).astype(int)
+        return np.c_[np.sin(2 * q[:, 0]) + offsets[row, 0], q[:, 0] ** 2 * offsets[row, 1],
+                     offsets[row, 2] + 0.3 * q[:, 0]]
+    return queries, f
+
+
+def test_loo_bandwidth_is_narrow_across_abrupt_changes_only():
+    queries, f = routes_example()
+    held = [8, 15, 21]                                          # interior grid points
+    train = np.delete(np.arange(len(queries)), held)
+    chosen = LocallyWeightedRegression().fit(queries[train], f(queries[train]))
+    factors = chosen.bandwidth_ / chosen.spacing_
+    assert factors[1] == min(BANDWIDTH_FACTORS) and factors[0] >= 1.0
+    spacing = LocallyWeightedRegression(chosen.spacing_).fit(queries[train], f(queries[train]))
+    err = [np.abs(m.predict(queries[held]) - f(queries[held])).max() for m in (chosen, spacing)]
+    assert err[0] < 0.1 * err[1]
+
+
+def test_chosen_bandwidth_is_deterministic():
+    queries, f = routes_example(seed=5)
+    outputs = f(queries)
+    first = LocallyWeightedRegression().fit(queries, outputs)
+    again = LocallyWeightedRegression().fit(queries.copy(), outputs.copy())
+    order = np.random.default_rng(0).permutation(len(queries))
+    permuted = LocallyWeightedRegression().fit(queries[order], outputs[order])
+    np.testing.assert_array_equal(first.bandwidth_, again.bandwidth_)
+    np.testing.assert_array_equal(first.predict(queries), again.predict(queries))
+    np.testing.assert_array_equal(first.bandwidth_, permuted.bandwidth_)
+    assert first.cv_score_ == pytest.approx(permuted.cv_score_, rel=1e-9)
+
+
+def test_loo_score_is_the_leave_one_out_error():
+    # CV(sigma) from the K x K algebra equals refitting K times without each example
+    queries, f = routes_example(seed=1)
+    outputs = f(queries)
+    scale = np.array([0.5, 2.0, 1.0])
+    model = LocallyWeightedRegression(output_scale=scale).fit(queries, outputs)
+    factors = np.array([1.41, 0.7])
+    brute = [np.sum(((LocallyWeightedRegression(factors * model.spacing_)
+                      .fit(np.delete(queries, k, 0), np.delete(outputs, k, 0))
+                      .predict(queries[k:k + 1])[0] - outputs[k]) / scale) ** 2)
+             for k in range(len(queries))]
+    # the left-out fits keep the full set's reference spacing, which deleting one grid
+    # point does not change here
+    assert model.loo_scores(factors)[0] == pytest.approx(np.mean(brute), rel=1e-6)
+
+
+def test_lwr_does_not_depend_on_the_query_units():
+    # queries in mm instead of m: same chosen factors, same predictions (the local
+    # coordinates are scaled by the spacing, the ridge is relative)
+    queries, f = routes_example(seed=2)
+    outputs = f(queries)
+    metres = LocallyWeightedRegression(degree=2).fit(queries, outputs)
+    millimetres = LocallyWeightedRegression(degree=2).fit(1e3 * queries, outputs)
+    np.testing.assert_allclose(millimetres.bandwidth_, 1e3 * metres.bandwidth_, rtol=1e-12)
+    q = np.random.default_rng(0).uniform(0, 1, (6, 2))
+    np.testing.assert_allclose(millimetres.predict(1e3 * q), metres.predict(q), rtol=1e-9,
+                               atol=1e-12)
+
+
+def test_coordinate_descent_for_many_query_dimensions():
+    # 3-D queries: the product grid is too large, coordinate descent is used
+    rng = np.random.default_rng(2)
+    queries = rng.uniform(-1, 1, (40, 3))
+    outputs = np.c_[np.sin(2 * queries[:, 0]) + queries[:, 1], queries[:, 2] ** 2]
+    model = LocallyWeightedRegression().fit(queries, outputs)
+    assert np.all(np.isin(model.bandwidth_ / model.spacing_, BANDWIDTH_FACTORS))
+    full = np.array(np.meshgrid(*[BANDWIDTH_FACTORS] * 3)).reshape(3, -1).T
+    assert model.cv_score_ <= 1.05 * model.loo_scores(full).min()   # near the grid optimum
+    assert model.cv_score_ < model.loo_scores(np.ones(3))[0]       # beats the spacing
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000))
+def test_lwr_output_scale_makes_the_criterion_a_relative_error(seed):
+    rng = np.random.default_rng(seed)
+    n_samples, n_dims = 20, 2
+    outputs = np.c_[rng.normal(size=(4, n_samples * n_dims)), rng.uniform(1, 3, 4)]
+    scale = lwr_output_scale(outputs, n_dims)
+    delta = rng.normal(size=outputs.shape[1])
+    positions = outputs[:, :-1].reshape(-1, n_dims)
+    span = np.ptp(positions, axis=0).max()
+    rmse = np.sqrt(np.mean(np.sum(delta[:-1].reshape(-1, n_dims) ** 2, axis=1)))
+    expected = (rmse / span) ** 2 + (delta[-1] / outputs[:, -1].mean()) ** 2
+    assert np.sum((delta / scale) ** 2) == pytest.approx(expected, rel=1e-12)
 
 
 def test_default_bandwidth_is_grid_spacing():
@@ -203,3 +357,30 @@ def test_bad_input(grid_demos):
                                        Trajectory([0, 1], [[0.0, 0], [1.0, 1]])])
     with pytest.raises(TrajectoryError, match="Trajectory or a fitted primitive"):
         Generalizer().fit([0.0], ["not a movement"])
+
+
+@pytest.mark.parametrize("bandwidth", [0.0, -0.1, np.nan, np.inf, [0.1, -1.0], [0.1, np.nan],
+                                       "wide"])
+def test_bad_bandwidth_raises(bandwidth, grid_demos):
+    with pytest.raises(ParameterError, match="bandwidth"):
+        Generalizer("lwr", bandwidth=bandwidth).fit(GRID, grid_demos)
+    with pytest.raises(ParameterError, match="bandwidth"):
+        LocallyWeightedRegression(bandwidth)
+
+
+def test_bad_lwr_settings_raise():
+    for degree in (0, 3, 1.5, True):
+        with pytest.raises(ParameterError, match="degree"):
+            Generalizer("lwr", degree=degree)
+        with pytest.raises(ParameterError, match="degree"):
+            LocallyWeightedRegression(degree=degree)
+    with pytest.raises(ParameterError, match="ridge"):
+        LocallyWeightedRegression(ridge=np.nan)
+    outputs, _ = quadratic_outputs(GRID, 0, p=3)
+    with pytest.raises(ParameterError, match="output_scale"):
+        LocallyWeightedRegression(output_scale=[1.0, -1.0, 1.0]).fit(GRID, outputs)
+    with pytest.raises(ParameterError, match="finite"):
+        LocallyWeightedRegression().fit(GRID, np.where(outputs > 1, np.nan, outputs))
+    single = LocallyWeightedRegression(ridge=0.0).fit(GRID[:1], outputs[:1])
+    with pytest.raises(ParameterError, match="singular"):
+        single.predict(GRID[1:2])

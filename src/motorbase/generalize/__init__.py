@@ -5,9 +5,10 @@ From K example movements labelled with task queries ``q_k`` (e.g. object positio
 
 1. time-normalise every example to M samples; outputs ``Z_k`` = positions and duration
    (:func:`normalize_examples`);
-2. regress ``Z`` on ``q`` -- locally weighted linear regression (``method="lwr"``, numpy
-   only) or Gaussian process regression (``method="gpr"``, scikit-learn, extra ``learn``),
-   which also gives the predictive uncertainty;
+2. regress ``Z`` on ``q`` -- locally weighted linear (or quadratic) regression
+   (``method="lwr"``, numpy only; bandwidth by leave-one-out cross-validation) or Gaussian
+   process regression (``method="gpr"``, scikit-learn, extra ``learn``), which also gives
+   the predictive uncertainty;
 3. rebuild the trajectory (``t = s_j T``) and fit a DMP to it (tau = T, g = last sample).
 
 Reference: A. Ude, A. Gams, T. Asfour, J. Morimoto, "Task-specific generalization of
@@ -26,15 +27,17 @@ from ..core.trajectory import Trajectory
 from ..errors import NotFittedError, ParameterError
 from ..primitives.dmp import DMP
 from ._gpr import GaussianProcessOutputs
-from ._lwr import LocallyWeightedRegression, default_bandwidth
-from ._normalize import normalize_examples, outputs_to_trajectory
+from ._lwr import BANDWIDTH_FACTORS, LocallyWeightedRegression, default_bandwidth
+from ._normalize import lwr_output_scale, normalize_examples, outputs_to_trajectory
 
 __all__ = [
+    "BANDWIDTH_FACTORS",
     "METHODS",
     "GaussianProcessOutputs",
     "Generalizer",
     "LocallyWeightedRegression",
     "default_bandwidth",
+    "lwr_output_scale",
     "normalize_examples",
     "outputs_to_trajectory",
 ]
@@ -53,7 +56,9 @@ class Generalizer:
         M, normalised instants per example.
     bandwidth : float or array-like, shape (m,), optional
         LWR kernel widths ``sigma_l`` (query units); GPR initial length scales. Default:
-        the mean nearest-neighbour spacing of the training queries per dimension.
+        LWR chooses them by leave-one-out cross-validation (:func:`lwr_output_scale` weighs
+        the outputs: position RMSE over the movement range, duration error over the mean
+        duration); GPR starts from the mean nearest-neighbour spacing per dimension.
     ridge : float, default 1e-8
         LWR relative ridge ``lam = ridge * trace(X^T A X)``.
     primitive : DMP, optional
@@ -63,6 +68,8 @@ class Generalizer:
         Replaces the default GPR kernel (``_gpr``).
     n_restarts, random_state : int
         GPR optimiser restarts (default 0: one deterministic L-BFGS-B run) and seed.
+    degree : {1, 2}, default 1
+        LWR local model: linear (Ude et al. 2010) or quadratic (Cleveland & Devlin 1988).
 
     Attributes
     ----------
@@ -86,15 +93,19 @@ class Generalizer:
     def __init__(self, method: str = "lwr", n_samples: int = 100,
                  bandwidth: float | ArrayLike | None = None, ridge: float = 1e-8,
                  primitive: DMP | None = None, gpr_kernel: Any = None, n_restarts: int = 0,
-                 random_state: int = 0) -> None:
+                 random_state: int = 0, degree: int = 1) -> None:
         if method not in METHODS:
             raise ParameterError(f"method must be one of {METHODS}, got {method!r}")
         if isinstance(n_samples, bool) or int(n_samples) != n_samples or n_samples < 4:
             raise ParameterError(f"n_samples must be an integer >= 4, got {n_samples!r}")
+        if isinstance(degree, bool) or degree not in (1, 2):
+            raise ParameterError(f"degree must be 1 (local linear) or 2 (local quadratic), "
+                                 f"got {degree!r}")
         self.method = method
         self.n_samples = int(n_samples)
         self.bandwidth = bandwidth
         self.ridge = ridge
+        self.degree = int(degree)
         self.primitive = primitive
         self.gpr_kernel = gpr_kernel
         self.n_restarts = n_restarts
@@ -120,7 +131,8 @@ class Generalizer:
                                  "give one query per example")
         outputs, n_dims = normalize_examples(examples, self.n_samples)
         if self.method == "lwr":
-            model = LocallyWeightedRegression(self.bandwidth, self.ridge).fit(q, outputs)
+            model = LocallyWeightedRegression(self.bandwidth, self.ridge, self.degree,
+                                              lwr_output_scale(outputs, n_dims)).fit(q, outputs)
         else:
             if q.shape[0] < 2:
                 raise ParameterError("method='gpr' needs at least 2 examples")

@@ -2,7 +2,9 @@
 
 ``normalize_examples`` samples every example at the same normalised instants
 ``s_j = j / (M - 1)`` of its own duration and stacks ``Z_k = [y_k(s_0 T_k) .. y_k(s_{M-1} T_k),
-T_k]``; ``outputs_to_trajectory`` turns one such vector back into a trajectory.
+T_k]``; ``outputs_to_trajectory`` turns one such vector back into a trajectory;
+``lwr_output_scale`` gives the per-output scales that make the LWR cross-validation criterion
+a relative movement error.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from scipy.interpolate import CubicHermiteSpline
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
 
-__all__ = ["as_trajectory", "normalize_examples", "outputs_to_trajectory"]
+__all__ = ["as_trajectory", "lwr_output_scale", "normalize_examples", "outputs_to_trajectory"]
 
 
 def as_trajectory(example: Any, index: int) -> Trajectory:
@@ -79,3 +81,26 @@ def outputs_to_trajectory(z: np.ndarray, n_dims: int, meta: dict[str, Any] | Non
     y = np.asarray(z[:-1]).reshape(-1, n_dims)
     t = np.linspace(0.0, duration, y.shape[0])
     return Trajectory(t, y, meta=meta or {})
+
+
+def lwr_output_scale(outputs: np.ndarray, n_dims: int) -> np.ndarray:
+    """Scales ``s_c`` (M n + 1,) of the outputs for the LWR leave-one-out criterion [DES].
+
+    ``s = R sqrt(M)`` for every position and ``s = mean_k T_k`` for the duration, with ``R``
+    the movement range (largest per-dimension span of all example positions; 1 if zero), so
+    that for one example ``sum_c (dZ_c / s_c)^2 = (position RMSE / R)^2 + (dT / T)^2``: the
+    relative errors the generalisation is judged by, independent of units.
+
+    Parameters
+    ----------
+    outputs : ndarray, shape (K, M n + 1)
+        Rows of :func:`normalize_examples`.
+    n_dims : int
+        n, the movement dimension.
+    """
+    positions = outputs[:, :-1].reshape(-1, n_dims)
+    n_samples = (outputs.shape[1] - 1) // n_dims
+    span = float(np.ptp(positions, axis=0).max())
+    span = span if span > 0 else 1.0
+    duration = float(np.mean(outputs[:, -1]))
+    return np.r_[np.full(outputs.shape[1] - 1, span * np.sqrt(n_samples)), duration]
