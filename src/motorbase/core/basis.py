@@ -53,14 +53,17 @@ _LOG_FLOOR = -700.0   # exp(-700) = 9.9e-305: still a normal double
 def normalize_log_activations(log_a: np.ndarray) -> np.ndarray:
     """``exp(log_a)`` normalised over the last axis, by log-sum-exp (never divides by 0).
 
-    Works in place on ``log_a`` and returns it, rows summing to 1. Shifted log activations
-    below -700 are raised to -700 before ``exp``: that changes no activation by more than
-    1e-304 (relative to the row's largest, 1), but keeps ``exp`` off its subnormal path,
-    which is about 9x slower (measured on a (4248, 100) array: 3.2 ms against 0.37 ms).
+    Works in place on ``log_a`` and returns it, rows summing to 1. Activations whose shifted
+    log is below -700 are set to exactly 0 (a change below 1e-304 relative to the row's
+    largest, 1) without calling ``exp`` on them: ``exp``'s underflow path is about 9x slower
+    (measured on a (4248, 100) array: 3.2 ms against 0.37 ms), and exact zeros, unlike tiny
+    values, keep later products (Gram matrices, filters) off the subnormal path too.
     """
     log_a -= log_a.max(axis=-1, keepdims=True)
+    low = log_a < _LOG_FLOOR
     np.maximum(log_a, _LOG_FLOOR, out=log_a)
     a = np.exp(log_a, out=log_a)
+    np.copyto(a, 0.0, where=low)
     a /= a.sum(axis=-1, keepdims=True)
     return a
 
