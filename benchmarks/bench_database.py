@@ -130,6 +130,20 @@ SYNTH_QUERIES = 30
 BLAS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
+WIDE_JOIN = 1.5   # a join wider than this many times its partial-path points overshoots
+
+
+def join_width_ratio(joined, start: np.ndarray, goal: np.ndarray) -> float:
+    """Largest per-axis range of the joined trajectory over that of its points and ends.
+
+    1 when the join stays inside the box of the partial-path points, start and goal; a
+    bridge that swings out of it (the defect ``speed_band`` and the tree's ``mixed_spread``
+    address) makes it larger.
+    """
+    pts = np.vstack([x for _, x in joined.timeline.paths] + [start, goal])
+    return float(np.ptp(joined.trajectory.y, axis=0).max() / np.ptp(pts, axis=0).max())
+
+
 def run_synth(n_frames: int, tmp: Path) -> dict:
     """Time ``synthesize`` on a store of ``n_frames`` frames (called in a child process)."""
     from motorbase.database import MotionStore, SearchIndex, build_index
@@ -152,7 +166,7 @@ def run_synth(n_frames: int, tmp: Path) -> dict:
     t0 = time.perf_counter()
     synthesize(index, *queries[0])
     t_cold = time.perf_counter() - t0
-    total, stages, lengths, errors, levels = [], [], [], [], []
+    total, stages, lengths, errors, levels, widths = [], [], [], [], [], []
     for start, goal in queries[1:]:
         clear_caches()           # no fit design or discretisation left from an earlier call
         t0 = time.perf_counter()
@@ -167,6 +181,7 @@ def run_synth(n_frames: int, tmp: Path) -> dict:
         marks.append(time.perf_counter())
         joined = join_nodes(index, found.partial_paths, found.level, start, goal)
         marks.append(time.perf_counter())
+        widths.append(join_width_ratio(joined, start, goal))
         prim = joined.to_dmp()
         marks.append(time.perf_counter())
         prim.rollout()
@@ -185,6 +200,8 @@ def run_synth(n_frames: int, tmp: Path) -> dict:
             "partial_paths_max": int(levels[:, 1].max()),
             "goal_error_max": float(errors[:, 0].max()),
             "dmp_goal_error_max": float(errors[:, 1].max()),
+            "width_ratio_max": float(max(widths)),
+            "wide_joins": int(sum(w > WIDE_JOIN for w in widths)),
             "load": load_average()}
 
 
@@ -206,8 +223,8 @@ def synth_table(rows: list[dict]) -> str:
     head = ("| frames | BLAS threads | nodes / levels | synthesize median [ms] | p90 [ms] | "
             "max [ms] | cold [ms] | search / join / DMP fit / rollout, median [ms] | "
             "result samples median / max | kernels median | goal error max, joined / DMP | "
-            "load avg 1/5/15 |")
-    lines = [head, "|" + "---|" * 12]
+            f"join width / points, max; joins > {WIDE_JOIN}x | load avg 1/5/15 |")
+    lines = [head, "|" + "---|" * 13]
     for r in rows:
         st = " / ".join(f"{v:.1f}" for v in r["stages_ms"])
         lines.append(
@@ -215,7 +232,8 @@ def synth_table(rows: list[dict]) -> str:
             f"{r['median_ms']:.1f} | {r['p90_ms']:.1f} | {r['max_ms']:.1f} | "
             f"{r['cold_ms']:.1f} | {st} | {r['samples_median']:,} / {r['samples_max']:,} | "
             f"{r['n_basis_median']:.0f} | {r['goal_error_max']:.1e} / "
-            f"{r['dmp_goal_error_max']:.1e} | {r['load']} |")
+            f"{r['dmp_goal_error_max']:.1e} | {r.get('width_ratio_max', float('nan')):.2f}; "
+            f"{r.get('wide_joins', '-')} of {SYNTH_QUERIES} | {r['load']} |")
     return "\n".join(lines)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -80,6 +81,29 @@ def test_info_lists_clips_and_index_parameters(built):
     out = res.stdout
     assert "clips" in out and str(len(demos)) in out and f"{sum(d.n_steps for d in demos):,}" in out
     assert "default" in out and "split=pca" in out and "epsilon=0.01" in out and "dt=0.01" in out
+
+
+def test_build_mixed_spread_default_value_and_spec_rule(built, tmp_path):
+    # default: the mixed-node rule at SUGGESTED_MIXED_SPREAD; --spec-rule: the spec's only,
+    # which gives a tree with fewer nodes on the same clips (the rule only adds splits)
+    from motorbase.database import SUGGESTED_MIXED_SPREAD
+
+    db = tmp_path / "copy.db"
+    shutil.copyfile(built[0], db)     # the module's store keeps its single index
+    res = invoke("db", "build", "--db", db, "--name", "spec", "--spec-rule")
+    assert res.exit_code == 0, res.output
+    res = invoke("db", "build", "--db", db, "--name", "wide", "--mixed-spread", 0.5)
+    assert res.exit_code == 0, res.output
+    with MotionStore(db, readonly=True) as store:
+        default, spec = store.load_index("default"), store.load_index("spec")
+        wide = store.load_index("wide")
+    assert default.tree.params["mixed_spread"] == SUGGESTED_MIXED_SPREAD
+    assert spec.tree.params["mixed_spread"] is None
+    assert wide.tree.params["mixed_spread"] == 0.5
+    assert spec.tree.n_nodes <= wide.tree.n_nodes <= default.tree.n_nodes
+    assert spec.tree.n_nodes < default.tree.n_nodes
+    out = invoke("db", "info", "--db", db).stdout
+    assert f"mixed_spread={SUGGESTED_MIXED_SPREAD:g}" in out and "mixed_spread=0.5" in out
 
 
 def test_search_between_demonstrated_points_matches_the_api(built, tmp_path):

@@ -122,6 +122,11 @@ def db_build(
                        typer.Option(help="stop splitting below this spread (scaled)")] = None,
     min_frames: Annotated[Optional[int], typer.Option(help="do not split smaller nodes")] = None,
     max_depth: Annotated[Optional[int], typer.Option(help="deepest level")] = None,
+    mixed_spread: Annotated[Optional[float], typer.Option(
+        help="also split small nodes whose clips lie this far apart (scaled; default 0.05)")
+    ] = None,
+    spec_rule: Annotated[bool, typer.Option(
+        "--spec-rule", help="the spec's stopping rule only (no mixed-node splits)")] = False,
     kind: Annotated[Optional[str], typer.Option(help="index only clips of this kind")] = None,
     dt: Annotated[Optional[float],
                   typer.Option(help="resample every clip to this step (s) first")] = None,
@@ -135,7 +140,10 @@ def db_build(
 
     with _cli_errors():
         tree_params = {k: v for k, v in {"epsilon": epsilon, "min_frames": min_frames,
-                                         "max_depth": max_depth}.items() if v is not None}
+                                         "max_depth": max_depth,
+                                         "mixed_spread": mixed_spread}.items() if v is not None}
+        if spec_rule:
+            tree_params["mixed_spread"] = None
         with _open_store(db) as store:
             start = time.perf_counter()
             index = build_index(store, name, kind=kind, dt=dt, scaling=scaling,
@@ -194,8 +202,8 @@ def db_info(db: _DbOption = Path("motorbase.db"),
 
 def _index_params(ix: Any) -> str:
     """``split=pca epsilon=0.01 ...``: the tree parameters and the state parameters of an index."""
-    tree_keys = ("split", "epsilon", "min_frames", "max_depth", "regularization")
-    values = {**{k: ix.tree.params[k] for k in tree_keys if k in ix.tree.params},
+    tree_keys = ("split", "epsilon", "min_frames", "max_depth", "mixed_spread", "regularization")
+    values = {**{k: ix.tree.params[k] for k in tree_keys if ix.tree.params.get(k) is not None},
               **{k: v for k, v in ix.params.items() if v is not None}}
     return " ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
                     for k, v in values.items()) + f" (created {ix.created})"

@@ -19,9 +19,10 @@ from .states import FrameStates, StateScaler, build_index, frame_states
 from .store import ClipInfo, GroupInfo, MotionStore, StoredIndex
 from .synthesize import (SynthesisReport, as_search_index, join_nodes, node_durations,
                          node_timeline, peak_jerk, synthesize, transit_times, velocity_times)
-from .tree import MotionTree
+from .tree import SUGGESTED_MIXED_SPREAD, MotionTree
 
 __all__ = [
+    "SUGGESTED_MIXED_SPREAD",
     "ClipInfo",
     "FrameStates",
     "GroupInfo",

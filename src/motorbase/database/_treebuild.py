@@ -11,13 +11,17 @@ over the S state dimensions).
 The split of a node is the hyperplane ``(s - origin) . normal >= 0`` -> child 1. The signed
 distance is always accumulated dimension by dimension in the same order
 (:func:`side_of`), for one state or a million, so a descent reproduces the build exactly.
+
+The optional mixed-node rule (:func:`clip_spread`) needs per (node, clip) means: one
+``np.unique`` over ``node * n_clips + clip`` codes and one ``np.bincount`` per state
+dimension, over the frames of the candidate nodes only.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["grow", "node_stats", "pca_axes", "side_of", "two_means"]
+__all__ = ["clip_spread", "grow", "node_stats", "pca_axes", "side_of", "two_means"]
 
 
 def side_of(xt: np.ndarray, origin_t: np.ndarray, normal_t: np.ndarray,
@@ -80,6 +84,52 @@ def node_stats(ctx: tuple, xt: np.ndarray, pt: np.ndarray, rows: np.ndarray,
             "spread": spread, "end_frame": end_frame, "representative": rep}
 
 
+def clip_spread(ctx: tuple, xt: np.ndarray, rows: np.ndarray, cnt: np.ndarray,
+                nodes: np.ndarray, mean: np.ndarray) -> np.ndarray:
+    """Between-clip spread of some of the ``k = cnt.size`` node segments of ``xt`` (S, n).
+
+    For node ``i`` of ``nodes`` (m,) with mean ``mu = mean[i]`` (m, S), frames ``n`` and
+    ``n_c`` frames of clip ``c`` whose mean is ``mu_c``::
+
+        b = sum_c n_c ||mu_c - mu|| / n                                     (m,)
+
+    the frame-weighted mean distance of the clips' means to the node mean [DES]. ``b = 0``
+    for a node of one clip and ``b <= spread`` (``||mu_c - mu|| <= mean_{j in c}
+    ||s_j - mu||``); two clips of equal weight whose means are ``d`` apart give ``d / 2``.
+    Cost O(n_m log n_m + n_m S) for the ``n_m`` frames of those nodes.
+    """
+    codes, n_codes = ctx[1], ctx[2]
+    pick = np.zeros(cnt.size, bool)
+    pick[nodes] = True
+    keep = np.repeat(pick, cnt)
+    sub, sub_cnt = np.compress(keep, xt, axis=1), cnt[nodes]
+    g = np.repeat(np.arange(nodes.size), sub_cnt)
+    pairs, inverse, pair_cnt = np.unique(g * n_codes + codes[rows[keep]], return_inverse=True,
+                                         return_counts=True)
+    owner = pairs // n_codes
+    sq = np.zeros(pairs.size)
+    for j in range(sub.shape[0]):
+        diff = np.bincount(inverse, weights=sub[j], minlength=pairs.size) / pair_cnt
+        diff -= mean[owner, j]
+        sq += diff * diff
+    weighted = np.sqrt(sq) * pair_cnt
+    return np.bincount(owner, weights=weighted, minlength=nodes.size) / sub_cnt
+
+
+def _splittable(ctx: tuple, level: dict, xt: np.ndarray, rows: np.ndarray, cnt: np.ndarray,
+                epsilon: float, min_frames: int, mixed_spread: float | None) -> np.ndarray:
+    """Which nodes of the newest level may split (the stopping rule of :func:`grow`)."""
+    open_ = level["spread"] >= epsilon
+    can = (level["n_frames"] >= min_frames) & open_
+    if mixed_spread is None:
+        return can
+    small = np.flatnonzero(~can & open_ & (level["n_clips"] >= 2)
+                           & (level["spread"] >= mixed_spread))   # b <= spread
+    if small.size:
+        can[small] = clip_spread(ctx, xt, rows, cnt, small, level["mean"][small]) >= mixed_spread
+    return can
+
+
 def _partition(g: np.ndarray, side: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Gather order of a stable partition by ``key = 2 g + side`` for ``g`` sorted; counts.
 
@@ -140,13 +190,15 @@ def two_means(xt: np.ndarray, g: np.ndarray, k: int, side: np.ndarray, origin: n
 
 
 def grow(ctx: tuple, split: str, epsilon: float, min_frames: int, max_depth: int,
-         kmeans_iter: int) -> dict[str, np.ndarray]:
+         kmeans_iter: int, mixed_spread: float | None = None) -> dict[str, np.ndarray]:
     """Split level after level until no node of the newest level can split.
 
-    A node of the newest level is split if it holds at least ``min_frames`` frames, its
-    spread is at least ``epsilon``, the depth is below ``max_depth`` and both sides of its
-    hyperplane get frames; every other node is carried down unchanged (it becomes a leaf).
-    Returns the node and frame arrays of :class:`MotionTree`.
+    A node of the newest level is split if its spread is at least ``epsilon``, the depth is
+    below ``max_depth``, both sides of its hyperplane get frames, and it holds at least
+    ``min_frames`` frames -- or, with ``mixed_spread`` set, fewer frames of at least two
+    clips whose :func:`clip_spread` is at least ``mixed_spread``. Every other node is
+    carried down unchanged (it becomes a leaf). Returns the node and frame arrays of
+    :class:`MotionTree`.
     """
     xt, pt = ctx[0], ctx[4]
     s, n = xt.shape
@@ -157,7 +209,7 @@ def grow(ctx: tuple, split: str, epsilon: float, min_frames: int, max_depth: int
     next_id = 1  # the newest level's nodes are next_id - cnt.size .. next_id - 1
     for _ in range(max_depth):
         level = stats[-1]
-        can = (level["n_frames"] >= min_frames) & (level["spread"] >= epsilon)
+        can = _splittable(ctx, level, xt, rows, cnt, epsilon, min_frames, mixed_spread)
         cand = np.flatnonzero(can)
         if cand.size == 0:
             break

@@ -30,7 +30,7 @@ from ..core.trajectory import Trajectory
 from ..errors import ParameterError
 from .graphs import TransitionGraphs
 from .states import StateScaler, frame_states
-from .tree import MotionTree
+from .tree import SUGGESTED_MIXED_SPREAD, MotionTree
 
 __all__ = ["SearchIndex", "SearchResult", "edge_costs", "find_partial_paths"]
 
@@ -73,16 +73,19 @@ class SearchIndex:
     @classmethod
     def build(cls, trajectories: Sequence[Trajectory], dt: float | None = None,
               scaling: str = "block", velocity_weight: float = 1.0,
+              mixed_spread: float | None = SUGGESTED_MIXED_SPREAD,
               **tree_params: Any) -> SearchIndex:
         """Build in memory from trajectories (no store): states, tree, graphs.
 
-        ``tree_params`` go to :meth:`MotionTree.build` (``split``, ``epsilon`` ...).
+        ``tree_params`` go to :meth:`MotionTree.build` (``split``, ``epsilon`` ...);
+        ``mixed_spread`` as in :func:`~motorbase.database.build_index` (on by default for a
+        search database; ``None`` gives the spec's stopping rule).
         """
         frames = frame_states(trajectories, dt=dt, scaling=scaling,
                               velocity_weight=velocity_weight)
         tree = MotionTree.build(frames.states, clip_ids=frames.clip_ids,
                                 frame_index=frames.frame_index, positions=frames.positions,
-                                **tree_params)
+                                mixed_spread=mixed_spread, **tree_params)
         return cls(tree, TransitionGraphs.build(tree), frames.scaler, frames.dt)
 
     def state(self, position: ArrayLike, velocity: ArrayLike | None = None) -> np.ndarray:

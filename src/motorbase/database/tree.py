@@ -18,9 +18,17 @@ node, so :meth:`MotionTree.assign` reproduces the build's partition exactly):
 Stopping rule [IMPL + DES]: a node is not split if the mean Euclidean distance of its frames
 to its mean is below ``epsilon``, or it holds fewer than ``min_frames`` frames (default
 ``2 S`` for states of dimension ``S``), or it is at depth ``max_depth``, or the split would
-leave a child empty. The build runs level by level; all nodes of a level are split in one
-vectorised pass over node-contiguous frames (segment sums, see :mod:`._treebuild`), never a
-Python loop over frames or nodes. Cost O(N S^2) per level, O(N S^2 log N) in all.
+leave a child empty. Mixed-node rule [DES] (``mixed_spread``; here default ``None``: off; on
+at 0.05 in the search database's builders): a node
+of fewer than ``min_frames`` frames is still split when it holds frames of several clips
+whose means lie apart -- between-clip spread ``b = sum_c n_c ||mu_c - mu|| / n >=
+mixed_spread`` -- so the deepest leaves no longer average clips far apart (their
+representatives lay between the clips and deepest-level searches zigzagged). Nodes where
+clips really meet (``b`` small: a shared hub) stay merged and keep the graph connected.
+
+The build runs level by level; all nodes of a level are split in one vectorised pass over
+node-contiguous frames (segment sums, see :mod:`._treebuild`), never a Python loop over
+frames or nodes. Cost O(N S^2) per level, O(N S^2 log N) in all.
 """
 
 from __future__ import annotations
@@ -34,9 +42,11 @@ from numpy.typing import ArrayLike
 from ..errors import ParameterError, SerializationError
 from ._treebuild import grow, side_of
 
-__all__ = ["SPLITS", "TREE_FORMAT_VERSION", "MotionTree"]
+__all__ = ["SPLITS", "SUGGESTED_MIXED_SPREAD", "TREE_FORMAT_VERSION", "MotionTree"]
 
 SPLITS = ("pca", "kmeans")
+# ``mixed_spread`` for states of ``frame_states`` (z-scored [x; xdot] blocks): build docstring
+SUGGESTED_MIXED_SPREAD = 0.05
 TREE_FORMAT_VERSION = 1
 _NODE_ARRAYS = ("parent", "children", "depth", "mean", "cov", "n_frames", "n_clips", "spread",
                 "split_origin", "split_normal", "end_frame", "representative")
@@ -70,6 +80,19 @@ def _check_frame_arrays(n: int, clip_ids: Any, frame_index: Any, positions: Any,
     if pos.ndim != 2 or pos.shape[0] != n or not np.all(np.isfinite(pos)):
         raise ParameterError(f"positions must be finite with shape ({n}, P), got {pos.shape}")
     return clip.astype(np.int64), fidx.astype(np.int64), pos
+
+
+def _check_mixed_spread(value: Any) -> float | None:
+    if value is None:
+        return None
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        out = float("nan")
+    if not (np.isfinite(out) and out >= 0):
+        raise ParameterError(f"mixed_spread must be a finite number >= 0 (scaled state units) "
+                             f"or None to switch the mixed-node rule off, got {value!r}")
+    return out
 
 
 def _last_frames(codes: np.ndarray, fidx: np.ndarray) -> np.ndarray:
@@ -113,7 +136,7 @@ class MotionTree:
               frame_index: ArrayLike | None = None, positions: ArrayLike | None = None,
               split: str = "pca", epsilon: float = 0.01, min_frames: int | None = None,
               max_depth: int = 20, regularization: float = 1e-6,
-              kmeans_iter: int = 20) -> MotionTree:
+              kmeans_iter: int = 20, mixed_spread: float | None = None) -> MotionTree:
         """Divisive clustering of ``states`` (Yamane et al. 2011), level by level.
 
         Parameters
@@ -136,6 +159,21 @@ class MotionTree:
             ``sigma^2`` added to every covariance diagonal.
         kmeans_iter : int, default 20
             Maximum Lloyd iterations of the ``"kmeans"`` split.
+        mixed_spread : float or None, default None
+            Split a node of fewer than ``min_frames`` frames (but at least 2, spread at
+            least ``epsilon``) when its between-clip spread ``sum_c n_c ||mu_c - mu|| / n``
+            (``mu_c``: mean of its ``n_c`` frames of clip ``c``; scaled state units, like
+            ``epsilon``) is at least this. ``None``: the spec's rule (spec 1.5) only.
+            For :func:`~motorbase.database.frame_states` states use
+            ``SUGGESTED_MIXED_SPREAD`` = 0.05: on the discovery scenario (30
+            demonstrations) it brings deepest-level reproduction from 10.9 % (max 16.2 %)
+            to 0.9 % (max 1.8 %) RMSE and the reproductions' path length from up to 1.39x
+            to at most 1.015x the demonstrations', every new movement still one partial
+            path. The search database's builders (:func:`~motorbase.database.build_index`,
+            ``SearchIndex.build``, ``motorbase db build``) use it by default; this
+            low-level default stays the spec's rule because in spaces whose small leaves
+            are wide (the 16-D handover features of the recogniser: leaf spread ~1.3) it
+            splits nearly every leaf to single frames (1 205 -> 21 029 nodes).
         """
         x = _check_states(states)
         n, s = x.shape
@@ -147,12 +185,14 @@ class MotionTree:
             raise ParameterError(
                 f"need min_frames >= 2, max_depth >= 0, epsilon >= 0, regularization >= 0; got "
                 f"{min_frames}, {max_depth}, {epsilon}, {regularization}")
+        mixed = _check_mixed_spread(mixed_spread)
         uniq, codes = np.unique(clip, return_inverse=True)
         ctx = (np.ascontiguousarray(x.T), codes.astype(np.int64), len(uniq),
                _last_frames(codes, fidx), np.ascontiguousarray(pos.T), float(regularization))
-        levels = grow(ctx, split, float(epsilon), min_frames, int(max_depth), int(kmeans_iter))
+        levels = grow(ctx, split, float(epsilon), min_frames, int(max_depth), int(kmeans_iter),
+                      mixed)
         params = {"format": "motorbase.tree", "version": TREE_FORMAT_VERSION, "split": split,
-                  "epsilon": float(epsilon), "min_frames": min_frames,
+                  "epsilon": float(epsilon), "min_frames": min_frames, "mixed_spread": mixed,
                   "max_depth": int(max_depth), "regularization": float(regularization),
                   "kmeans_iter": int(kmeans_iter), "n_frames": n, "n_state": s}
         levels.update(frame_clip=clip, frame_index=fidx)
@@ -280,7 +320,9 @@ class MotionTree:
         bad += [k for k in ("frame_clip", "frame_index") if arrays[k].shape != (n,)]
         if arrays["cov"].shape != (m, s, s) or bad or (m and arrays["frame_node"].max() >= m):
             raise SerializationError(f"stored tree arrays have inconsistent shapes {bad}")
-        return cls({k: np.asarray(v) for k, v in arrays.items()}, params)
+        # params stored before the mixed-node rule existed: the tree was built without it
+        return cls({k: np.asarray(v) for k, v in arrays.items()},
+                   {"mixed_spread": None, **params})
 
     def __repr__(self) -> str:
         return (f"MotionTree(frames={self.n_frames_total}, nodes={self.n_nodes}, "

@@ -246,6 +246,7 @@ def subset_paired(db: PairedDatabase, clips: Sequence[int], **tree_options: Any)
     rows = np.concatenate([np.arange(starts[c], ends[c]) for c in picked])
     params = {k: db.tree.params[k] for k in ("split", "epsilon", "min_frames", "max_depth",
                                              "regularization", "kmeans_iter")}
+    params["mixed_spread"] = db.tree.params.get("mixed_spread")
     params.update(tree_options)
     tree = MotionTree.build(db.states[rows], clip_ids=db.tree.frame_clip[rows],
                             frame_index=db.tree.frame_index[rows], **params)
