@@ -185,6 +185,13 @@ def velocity_times(index: SearchIndex, level: int, nodes: ArrayLike,
 
     with ``V`` the median ``|vbar|`` along the path. Unlike per-clip clocks this stays
     consistent with the representatives in nodes that mix frames of several clips.
+
+    Tried and rejected: a floor ``dt >= |dx| / (b max(|v_k|, |v_l|))`` (representatives no
+    faster than b times their nodes' mean speed). On the 10^5-frame benchmark it removed
+    the few steps that run at up to 21x their nodes' speed (99th percentile 3.5x) but left
+    the joins' width unchanged; on the discovery scenario's coarse level, whose hub nodes
+    average velocities of clips going different ways, it slowed the movements: demonstrated
+    pairs reproduced to 18-31 % instead of 12 %, generalisation error 7-21 % (b = 6 .. 1.5).
     """
     nodes = np.asarray(nodes, dtype=np.int64)
     transit = transit_times(index, level, nodes)
