@@ -82,7 +82,8 @@ def rss_mb() -> float:
 
 def run_one(n_frames: int, tmp: Path) -> dict:
     """Time and measure one size (called in a child process)."""
-    from motorbase.database import MotionStore, MotionTree, TransitionGraphs, frame_states
+    from motorbase.database import (SUGGESTED_MIXED_SPREAD, MotionStore, MotionTree,
+                                    TransitionGraphs, frame_states)
 
     clips = make_clips(n_frames)
     store = MotionStore(tmp / "bench.db")
@@ -94,7 +95,7 @@ def run_one(n_frames: int, tmp: Path) -> dict:
     t_states = time.perf_counter() - t0
     del clips
     kw = {"clip_ids": frames.clip_ids, "frame_index": frames.frame_index,
-          "positions": frames.positions}
+          "positions": frames.positions, "mixed_spread": SUGGESTED_MIXED_SPREAD}  # build_index's
     tracemalloc.start()
     t0 = time.perf_counter()
     tree = MotionTree.build(frames.states, split="pca", **kw)
@@ -303,7 +304,8 @@ def report(rows: list[dict], synth: list[dict] | None = None) -> str:
         *verdict, *synth_verdict(synth or []), "",
         ("Workload: 1000-frame clips of 7-D minimum-jerk reaches with a windowed "
          "sinusoid, 1 ms steps; states [x; xdot] (14-D), block z-scored. Default tree "
-         "parameters (epsilon 0.01, min_frames 2 S = 28, max_depth 20). Each size in a "
+         "parameters of `build_index` (epsilon 0.01, min_frames 2 S = 28, max_depth 20, "
+         "mixed_spread 0.05). Each size in a "
          "fresh process. Target: tree + graphs over 1e6 frames in <= 60 s and <= 2 GB."), "",
         table(rows), "", "Growth:", growth(rows), "",
         ("Peak RSS is the whole child process (interpreter, the clips, the states, the "

@@ -37,6 +37,13 @@ def test_new_movements_reach_their_goals_without_collisions(small):
     json.dumps(m)
 
 
+def test_demonstrated_pairs_are_reproduced_at_the_deepest_level(small):
+    # the tree splits small leaves whose clips lie apart (mixed_spread, on for SearchIndex):
+    # the deepest level follows each demonstration (spec: reproduction within 5 % RMSE);
+    # with the spec's stopping rule alone it was 16 % on the default config
+    assert small.metrics["reproduction_rmse_pct_max_deepest"] < 5.0
+
+
 def test_demonstrations_avoid_obstacles_and_pass_the_hub():
     demos, starts, _, pairs = discovery.make_demonstrations(discovery.DEFAULT_CONFIG)
     assert len(demos) == 30 and len(set(pairs)) == 30 and len(starts) == 7

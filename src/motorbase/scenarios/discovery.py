@@ -27,7 +27,8 @@ synthesised movement, relative to its range.
 Metrics: counts (``expected_new``, ``new_found``, ``new_not_found``), ``goal_error_pct_max``,
 ``peak_jerk_ratio_*`` (new movement over the demonstrations' largest peak jerk: the joined
 trajectory; ``dmp_peak_jerk_ratio_*``: the primitive's rollout), ``collisions``,
-``reproduction_rmse_pct_max`` (demonstrated pairs synthesised again at the same level),
+``reproduction_rmse_pct_max`` (demonstrated pairs synthesised again at the same level;
+``..._deepest``: at the deepest level),
 ``generalisation_rmse_pct_*``, timings.
 
 LASA part (config ``lasa``, extra ``data``; skipped with ``lasa_status`` saying why when the
@@ -219,6 +220,8 @@ def run(config: dict[str, Any] | None, out_dir: Path,
     rows = disc["rows"]
     repro = [_normalised_rmse(synthesize(index, d.y[0], d.y[-1], level=cfg["level"],
                                          lam=cfg["lam"])[0], d) for d in demos]
+    repro_deep = [_normalised_rmse(synthesize(index, d.y[0], d.y[-1], level=-1,
+                                              lam=cfg["lam"])[0], d) for d in demos]
     gen = _generalise(index, cfg, starts, goals, disc["found"], demos, pairs)
     metrics: dict[str, Any] = {
         "n_demonstrations": len(demos), "n_starts": len(starts), "n_goals": len(goals),
@@ -237,6 +240,7 @@ def run(config: dict[str, Any] | None, out_dir: Path,
         "collisions": int(rows[:, 3].sum()),
         "partial_paths_max": int(rows[:, 5].max()),
         "reproduction_rmse_pct_max": 100 * float(np.max(repro)),
+        "reproduction_rmse_pct_max_deepest": 100 * float(np.max(repro_deep)),
         "build_time_ms": 1e3 * build_s,
         "synthesize_time_ms_median": 1e3 * float(np.median(disc["times"])),
     }
