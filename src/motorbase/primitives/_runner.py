@@ -98,8 +98,16 @@ class Runner:
 
     # ---------------------------------------------------------------- steps
     def _refill(self) -> None:
+        self._load_inputs(_CHUNK)
+
+    def _load_inputs(self, n_steps: int) -> None:
+        """Precompute the input terms of the next ``n_steps`` steps from the current source.
+
+        :meth:`step` refills a chunk of ``_CHUNK`` steps when these run out; a subclass that
+        restarts its source at every step (``PeriodicRunner.step_at``) loads one step.
+        """
         k_local = self._k - self._source_k0
-        t = (k_local + np.arange(_CHUNK + 1)) * self._dt
+        t = (k_local + np.arange(n_steps + 1)) * self._dt
         u, du = self._source.inputs(t)
         self._V = self._disc.input_terms(u, du)
         self._chunk_start = k_local
