@@ -350,6 +350,57 @@ def test_accepts_trajectories():
     assert res.trajectory.n_dims == 2
 
 
+# ------------------------------------------------------------ smoothing time scale
+def _noisy_reach(amp: float, spacing: float = 0.02, duration: float = 2.0, seed: int = 0):
+    """A rest-to-rest 2-D reach (clean curve, C2 with zero end velocity and acceleration),
+    sampled every ``spacing`` s with node-scale noise of standard deviation ``amp``."""
+    def curve(t):
+        s = t / duration
+        return np.c_[quintic(s), 0.3 * 64 * s**3 * (1 - s) ** 3]
+
+    t = np.arange(0.0, duration + 1e-9, spacing)
+    noisy = curve(t) + np.random.default_rng(seed).normal(0.0, amp, (t.size, 2))
+    grid = np.arange(0.0, duration + 1e-9, 0.01)
+    peak = float(np.max(np.linalg.norm(np.diff(curve(grid), 3, axis=0), axis=1)) / 0.01**3)
+    return t, noisy, curve(t), peak
+
+
+def test_time_scale_floor_smooths_node_scale_noise_without_losing_the_curve():
+    # dense points with noise at the point spacing (like deep tree levels): with the median
+    # spacing as the unit, lam = 0.1 follows the noise; floored at 0.1 s (= 0.05 of the
+    # duration, synthesize's rule) the join is smoother than the clean curve itself and
+    # closer to it than the points are (measured: 8.7x vs 0.70x its peak jerk, distance
+    # to the clean curve 2.9 mm vs 1.8 mm, noise 7.4 mm RMS)
+    t, noisy, clean, peak = _noisy_reach(0.005)
+    rough = min_jerk_join([(t, noisy)], start=[0, 0], goal=[1, 0], dt=0.01, lam=0.1)
+    smooth = min_jerk_join([(t, noisy)], start=[0, 0], goal=[1, 0], dt=0.01, lam=0.1,
+                           min_time_scale=0.1)
+    assert smooth.qp.h == pytest.approx(0.01 / 0.1)
+    assert np.max(np.linalg.norm(np.diff(rough.trajectory.y, 3, axis=0), axis=1)) / 0.01**3 \
+        > 5 * peak
+    assert np.max(np.linalg.norm(np.diff(smooth.trajectory.y, 3, axis=0), axis=1)) / 0.01**3 \
+        < 0.8 * peak
+
+    def rms(res, target):
+        return float(np.sqrt(np.mean(np.sum((res.qp.fit_op @ res.control_points - target) ** 2,
+                                            axis=1))))
+    noise = float(np.sqrt(np.mean(np.sum((noisy - clean) ** 2, axis=1))))
+    assert rms(smooth, clean) < 0.3 * noise
+    assert rms(smooth, clean) < rms(rough, clean)
+    assert smooth.fidelity_rmse < 1.1 * noise          # follows the points to their noise
+    y = smooth.trajectory
+    np.testing.assert_allclose(y.y[[0, -1]], [[0, 0], [1, 0]], atol=1e-9)
+    np.testing.assert_allclose(np.r_[y.yd[[0, -1]], y.ydd[[0, -1]]], 0.0, atol=1e-9)
+
+
+def test_time_scale_floor_below_the_spacing_changes_nothing():
+    t, noisy, _, _ = _noisy_reach(0.005)
+    plain = min_jerk_join([(t, noisy)], start=[0, 0], goal=[1, 0], dt=0.01, lam=0.1)
+    floored = min_jerk_join([(t, noisy)], start=[0, 0], goal=[1, 0], dt=0.01, lam=0.1,
+                            min_time_scale=0.019)               # spacing 0.02 s
+    np.testing.assert_array_equal(plain.trajectory.y, floored.trajectory.y)
+
+
 # ------------------------------------------------------------------------- errors
 @pytest.mark.parametrize("kwargs, match", [
     ({"lam": -1.0}, "lam"),
@@ -359,6 +410,8 @@ def test_accepts_trajectories():
     ({"min_gap_steps": 0}, "min_gap_steps"),
     ({"speed_band": 0.5}, "speed_band"),
     ({"speed_band": float("nan")}, "speed_band"),
+    ({"min_time_scale": -0.1}, "min_time_scale"),
+    ({"min_time_scale": float("nan")}, "min_time_scale"),
 ])
 def test_bad_arguments(kwargs, match):
     with pytest.raises(ParameterError, match=match):

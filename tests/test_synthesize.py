@@ -10,7 +10,14 @@ from motorbase.database import MotionStore, build_index
 from motorbase.database.join import jerk_cost, linear_join, min_jerk_join
 from motorbase.database.planning import SymbolicPlanner
 from motorbase.database.search import SearchIndex
-from motorbase.database.synthesize import node_timeline, peak_jerk, synthesize
+from motorbase.database.synthesize import (
+    SMOOTHING_FRACTION,
+    clip_duration,
+    join_nodes,
+    node_timeline,
+    peak_jerk,
+    synthesize,
+)
 from motorbase.errors import ParameterError
 
 
@@ -124,6 +131,50 @@ def test_joined_jerk_below_linear_join_of_the_same_partial_paths(crossing):
     traj, _, report = synthesize(idx, c.y[0], a.y[-1])
     paths = [node_timeline(idx.tree, p, idx.dt) for p in report.partial_paths]
     assert jerk_cost(traj) < jerk_cost(linear_join(paths, c.y[0], a.y[-1], dt=idx.dt))
+
+
+@pytest.fixture(scope="module")
+def small_discovery():
+    from motorbase.scenarios import discovery
+
+    cfg = discovery.SMALL_CONFIG
+    demos, starts, goals, pairs = discovery.make_demonstrations(cfg)
+    new = [(starts[r], goals[g]) for r in range(len(starts)) for g in range(len(goals))
+           if (r, g) not in set(pairs)]
+    return demos, new, SearchIndex.build(demos), max(peak_jerk(d) for d in demos)
+
+
+def test_deepest_level_new_movements_no_jerkier_than_the_demonstrations(small_discovery):
+    # the smoothing floor (0.05 of the clips' 2 s): measured 0.85 max (joined and rollout);
+    # with the node-spacing unit (smoothing=0) the joins follow the hub leaves' wiggles
+    from motorbase.scenarios.discovery import _normalised_rmse
+
+    demos, new, idx, peak = small_discovery
+    ratios = []
+    for start, goal in new:
+        traj, _, rep = synthesize(idx, start, goal, level=-1)
+        ratios.append((rep.peak_jerk / peak, rep.dmp_peak_jerk / peak))
+        assert rep.goal_error < 1e-9 and rep.dmp_goal_error < 1e-3
+        np.testing.assert_allclose(np.r_[traj.yd[[0, -1]], traj.ydd[[0, -1]]], 0.0, atol=1e-9)
+    assert np.max(ratios) < 0.9
+    rough = [synthesize(idx, s, g, level=-1, smoothing=0.0)[2].peak_jerk / peak for s, g in new]
+    assert max(rough) > 1.5
+    for demo in demos:                          # fidelity kept: demonstrations reproduced
+        assert _normalised_rmse(synthesize(idx, demo.y[0], demo.y[-1], level=-1)[0],
+                                demo) < 0.03
+
+
+def test_join_time_scale_is_floored_by_the_clips_duration(small_discovery):
+    demos, new, idx, _ = small_discovery
+    assert clip_duration(idx) == pytest.approx(demos[0].duration)
+    found_fine = synthesize(idx, *new[0], level=-1)[2]
+    joined = join_nodes(idx, found_fine.partial_paths, found_fine.level, *new[0])
+    steps = np.concatenate([np.diff(t) for t, _ in joined.timeline.paths])
+    floor = SMOOTHING_FRACTION * clip_duration(idx)
+    assert np.median(steps) < floor                 # deepest level: nodes finer than the floor
+    assert joined.qp.h == pytest.approx(idx.dt / floor)
+    with pytest.raises(ParameterError, match="smoothing"):
+        join_nodes(idx, found_fine.partial_paths, found_fine.level, *new[0], smoothing=-1.0)
 
 
 def test_report_is_json_ready(index):

@@ -17,11 +17,13 @@ from .planning import Plan, SymbolicPlanner
 from .search import SearchIndex, SearchResult, edge_costs, find_partial_paths
 from .states import FrameStates, StateScaler, build_index, frame_states
 from .store import ClipInfo, GroupInfo, MotionStore, StoredIndex
-from .synthesize import (SynthesisReport, as_search_index, join_nodes, node_durations,
-                         node_timeline, peak_jerk, synthesize, transit_times, velocity_times)
+from .synthesize import (SMOOTHING_FRACTION, SynthesisReport, as_search_index, clip_duration,
+                         join_nodes, node_durations, node_timeline, peak_jerk, synthesize,
+                         transit_times, velocity_times)
 from .tree import SUGGESTED_MIXED_SPREAD, MotionTree
 
 __all__ = [
+    "SMOOTHING_FRACTION",
     "SUGGESTED_MIXED_SPREAD",
     "ClipInfo",
     "FrameStates",
@@ -47,6 +49,7 @@ __all__ = [
     "find_partial_paths",
     "SynthesisReport",
     "as_search_index",
+    "clip_duration",
     "join_nodes",
     "node_durations",
     "node_timeline",

@@ -158,7 +158,7 @@ class JoinResult:
         (``preset``, ``alpha_z = 48, beta_z = 12``); its acceleration jumps at t = 0 to
         ``alpha_z beta_z (g - y0) / tau^2`` unless the forcing term cancels it, which a
         content-sized basis does only roughly. Measured on the discovery scenario (180 new
-        movements, peak jerk of the rollout over the demonstrations' largest): 1.89 max,
+        movements at level 6, peak jerk of the rollout over the demonstrations' largest): 1.89 max,
         1.26 median with "dmp"; 0.65 max, 0.47 median with "modified" (joined: 0.84 max).
         ``template`` (an unfitted DMP or ModifiedDMP) replaces both with its own
         hyper-parameters. The number

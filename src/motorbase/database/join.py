@@ -152,7 +152,8 @@ def min_jerk_join(partial_paths: Sequence[Trajectory | tuple[ArrayLike, ArrayLik
                   start: ArrayLike | None = None, goal: ArrayLike | None = None,
                   dt: float | None = None, lam: float = 1e4, min_gap_steps: int = 3,
                   speed: float | None = None, time_scale: float | None = None,
-                  speed_band: float = GAP_SPEED_BAND) -> JoinResult:
+                  speed_band: float = GAP_SPEED_BAND,
+                  min_time_scale: float | None = None) -> JoinResult:
     r"""Join partial paths into one rest-to-rest trajectory of minimal squared jerk.
 
     Timeline (spec 2.3): the partial paths keep their own time stamps and are laid end to
@@ -184,7 +185,11 @@ def min_jerk_join(partial_paths: Sequence[Trajectory | tuple[ArrayLike, ArrayLik
         J(c) = sum_j |Delta^3 c_j|^2 / h^5 + lam sum_i |y(t_i) - x_i|^2
              = time_scale^5 int |y'''(t)|^2 dt + lam sum_i |y(t_i) - x_i|^2
 
-    over the partial-path points ``x_i`` at their time stamps ``t_i``. Hard constraints:
+    over the partial-path points ``x_i`` at their time stamps ``t_i``; ``min_time_scale``
+    floors the unit, ``time_scale <- max(time_scale, min_time_scale)`` (used by
+    :func:`~motorbase.database.synthesize.join_nodes`: with the median node spacing as the
+    unit the smoothing follows the node size, so fine tree levels follow node-scale noise).
+    Hard constraints:
     ``y(0) = start``, ``y(T) = goal``, ``y' = y'' = 0`` at both ends (for the spline:
     ``c_0 = c_1 = c_2 = start`` and the mirror image at the goal, i.e. the spec's "first and
     second differences zero"). ``lam`` trades fidelity against smoothness: features faster
@@ -213,6 +218,9 @@ def min_jerk_join(partial_paths: Sequence[Trajectory | tuple[ArrayLike, ArrayLik
         Speed (units/s) for gap durations when no partial path has a positive speed.
     time_scale : float, optional
         The unit of normalised time (s).
+    min_time_scale : float, optional
+        Floor of the unit of normalised time (s), so the smoothing does not shrink with the
+        spacing of the points below it.
     speed_band : float, default 1.5
         Gap speeds are held within ``[1 / speed_band, speed_band]`` times the pace of all
         partial paths together (``inf``: no band, the plain spec 2.3 rule).
@@ -235,7 +243,13 @@ def min_jerk_join(partial_paths: Sequence[Trajectory | tuple[ArrayLike, ArrayLik
     if timeline.n_samples < 8:
         raise ParameterError(f"the joined trajectory would have {timeline.n_samples} samples "
                              f"at dt = {timeline.dt} s; at least 8 are needed -- use a smaller dt")
-    qp = _build_qp(timeline, timeline.dt / _time_scale(timeline, time_scale), lam)
+    unit = _time_scale(timeline, time_scale)
+    if min_time_scale is not None:
+        if not np.isfinite(min_time_scale) or min_time_scale < 0:
+            raise ParameterError(f"min_time_scale must be a non-negative number of seconds, "
+                                 f"got {min_time_scale!r}")
+        unit = max(unit, float(min_time_scale))
+    qp = _build_qp(timeline, timeline.dt / unit, lam)
     c = _solve_qp(qp)
     return _result(c, qp, timeline)
 

@@ -30,8 +30,10 @@ from .tree import MotionTree
 
 __all__ = [
     "DURATION_RULES",
+    "SMOOTHING_FRACTION",
     "SynthesisReport",
     "as_search_index",
+    "clip_duration",
     "join_nodes",
     "node_durations",
     "node_timeline",
@@ -90,6 +92,8 @@ DURATION_RULES = ("velocity", "transit", "dwell", "clips")
 # when, within the first (last) node's stay, a rest-to-rest movement is at the node's mean
 # position: y - y0 ~ j0 t^3 / 6 near rest, whose mean over [0, T] is reached at 4^(-1/3) T
 _REST_FRACTION = 4.0 ** (-1.0 / 3.0)
+# floor of the join's time scale, as a fraction of the demonstrations' duration (join_nodes)
+SMOOTHING_FRACTION = 0.05
 
 
 def node_durations(tree: MotionTree, level: int, dt: float, rule: str = "dwell") -> np.ndarray:
@@ -235,6 +239,14 @@ def as_search_index(source: Any, index: str = "default") -> SearchIndex:
                          f"{type(source).__name__}")
 
 
+def clip_duration(index: SearchIndex) -> float:
+    """Median duration (s) of the indexed clips, ``(n_frames - 1) dt``, memoised per index."""
+    if "clip_duration" not in index._cache:
+        _, counts = np.unique(index.tree.frame_clip, return_counts=True)
+        index._cache["clip_duration"] = float(np.median(counts) - 1) * index.dt
+    return index._cache["clip_duration"]
+
+
 def peak_jerk(traj: Trajectory) -> float:
     """``max_k |Delta^3 y_k| / dt^3`` over a uniformly sampled trajectory (units / s^3)."""
     dt = traj.dt
@@ -244,7 +256,8 @@ def peak_jerk(traj: Trajectory) -> float:
 
 
 def join_nodes(index: SearchIndex, partial_paths: list, level: int, start: np.ndarray,
-               goal: np.ndarray, lam: float = 0.1, duration_rule: str = "velocity") -> JoinResult:
+               goal: np.ndarray, lam: float = 0.1, duration_rule: str = "velocity",
+               smoothing: float = SMOOTHING_FRACTION) -> JoinResult:
     """Join node sequences (global ids at ``level``) into one trajectory ``start`` -> ``goal``.
 
     The start and goal nodes are represented by ``start`` and ``goal`` themselves (the query
@@ -258,7 +271,31 @@ def join_nodes(index: SearchIndex, partial_paths: list, level: int, start: np.nd
     start about 0.02 s early on the discovery scenario and its peak jerk (at t = 0) reached
     1.006x (defaults) and 1.018x (small config) the demonstrations' largest; with the cubic
     rule 0.84x and 0.89x.
+
+    Smoothing time scale [DES]: :func:`~motorbase.database.join.min_jerk_join` measures time
+    in units of the median spacing ``Delta`` of the representatives, smoothing features
+    faster than about ``lam^(1/6) / Delta`` rad/s -- a cutoff that rises as levels get finer.
+    At the deepest level of the discovery scenario (``Delta`` ~ 17 ms) the join followed the
+    wiggles of hub leaves mixing clips at different phases (representatives stepping back
+    1 cm within 10 ms): peak jerk 3.4x median, 8.7x max the demonstrations' largest. So the
+    unit is floored by a fraction of the demonstrations' own duration::
+
+        time_scale = max(Delta_median, smoothing * clip_duration(index))
+
+    ``smoothing = 0.05`` (0.1 s for the discovery clips of 2 s) leaves level 6 bit-identical
+    (``Delta_median`` ~ 0.15 s) and gives 0.74x / 0.89x at the deepest level, reproduction
+    still 1.8 % max RMSE. Floors tried there (max ratio / max reproduction): 0.02 s 6.4x /
+    1.8 %, 0.05 s 1.13x / 1.8 %, 0.067 s 0.84x, 0.1 s 0.89x, 0.15 s 0.87x / 2.9 %, 0.2 s
+    0.75x / 5.5 %, 0.3 s 0.48x / 9.7 %. On the 10^5-frame benchmark the results' peak jerk
+    over the clips' largest falls from 0.73x / 3.2x to 0.21x / 0.50x, the fit RMSE to the
+    points rises from 0.008 to 0.066 (range ~2). Rejected: 0.05 of the *movement's* duration
+    (fit RMSE 0.24 there: long multi-clip results were over-smoothed); weighting points by
+    the time they represent (quadrature of ``int |y - x|^2 dt``): 0.92x / 2.5 % at the
+    deepest level, 0.92x at level 6. ``smoothing = 0`` restores the node-spacing unit.
     """
+    if not np.isfinite(smoothing) or smoothing < 0:
+        raise ParameterError(f"smoothing must be a non-negative fraction of the clips' "
+                             f"duration, got {smoothing!r}")
     durations = index_durations(index, level, duration_rule)
     step_rule = {"velocity": velocity_times, "transit": transit_times}.get(duration_rule)
     timed = [node_timeline(index.tree, p, index.dt, durations,
@@ -274,13 +311,14 @@ def join_nodes(index: SearchIndex, partial_paths: list, level: int, start: np.nd
         t1[-1] += _REST_FRACTION * durations[last[-1]]
     total = float(sum(durations[np.asarray(p)].sum() for p in partial_paths))
     speed = max(float(np.linalg.norm(goal - start)), 1e-12) / max(total, index.dt)
-    return min_jerk_join(timed, start=start, goal=goal, dt=index.dt, lam=lam, speed=speed)
+    return min_jerk_join(timed, start=start, goal=goal, dt=index.dt, lam=lam, speed=speed,
+                         min_time_scale=smoothing * clip_duration(index))
 
 
 def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, *,
                index: str = "default", lam: float = 0.1, max_climb: int | None = None,
                duration_rule: str = "velocity", primitive: str = "modified",
-               dmp: DMP | ModifiedDMP | None = None
+               dmp: DMP | ModifiedDMP | None = None, smoothing: float = SMOOTHING_FRACTION
                ) -> tuple[Trajectory, DMP | ModifiedDMP, SynthesisReport]:
     """A new movement from ``start`` to ``goal`` built from the database (spec 2.2 steps 1-5).
 
@@ -298,6 +336,8 @@ def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, 
         (a leaf may mix frames of several clips at different phases) and ``lam = 1e4``
         follows it -- 23x to 550x the demonstrations' peak jerk on the discovery scenario,
         against 0.6x (median) with 0.1, which still reproduces demonstrations to 1.2 %.
+        Its unit of time is floored by ``smoothing`` (below), so the same ``lam`` smooths
+        alike at every level.
     max_climb : int, optional
         Limit on climbing to coarser levels (``0``: level L only).
     duration_rule : {"velocity", "transit", "dwell", "clips"}
@@ -311,12 +351,16 @@ def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, 
         starts at the start, so its spring does not pull at t = 0) or a standard
         :class:`~motorbase.DMP` (JSI preset), whose acceleration jumps at t = 0 by
         ``alpha_z beta_z (g - y0) / tau^2``. On the discovery scenario the rollouts' peak jerk
-        over the demonstrations' largest is 0.65 max (0.47 median) with "modified" against
+        over the demonstrations' largest (level 6) is 0.65 max (0.47 median) with "modified" against
         1.89 (1.26) with "dmp" (0.84, 0.55 for the joined trajectories).
     dmp : DMP or ModifiedDMP, optional
         Unfitted template for the encoding (overrides ``primitive``); default
         ``JoinResult.to_dmp(primitive=primitive)`` (kernels by content, fitted on 10 samples
         per kernel; its default rollout step is the database's ``dt``).
+    smoothing : float, default 0.05
+        Floor of the join's time scale, as a fraction of the clips' median duration
+        (:func:`join_nodes`). Discovery, deepest level, 180 new movements: peak jerk 0.74x
+        median, 0.89x max the demonstrations' (rollout 0.76x, 0.88x); 3.4x, 8.7x with 0.
 
     Returns
     -------
@@ -338,7 +382,8 @@ def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, 
     x_a = np.asarray(start, dtype=float).reshape(-1)[:d]
     x_b = np.asarray(goal, dtype=float).reshape(-1)[:d]
     found: SearchResult = find_partial_paths(idx, None, s_a, s_b, level, max_climb)
-    joined = join_nodes(idx, found.partial_paths, found.level, x_a, x_b, lam, duration_rule)
+    joined = join_nodes(idx, found.partial_paths, found.level, x_a, x_b, lam, duration_rule,
+                        smoothing)
     traj = joined.trajectory
     encoded = joined.to_dmp(primitive=primitive, template=dmp)
     rollout = encoded.rollout()

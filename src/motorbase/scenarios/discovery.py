@@ -17,7 +17,7 @@ index, joins the partial paths and encodes the result as a primitive (config ``p
 within ``goal_tolerance`` of the workspace size of its goal and neither the joined trajectory
 nor the rollout enters an obstacle. The standard DMP's spring pulls with ``alpha_z beta_z
 (g - y0) / tau^2`` at t = 0, which the fitted forcing term cancels only roughly: its rollouts
-reach 1.89x the demonstrations' peak jerk (defaults), the ModifiedDMP's 0.65x.
+reached 1.89x the demonstrations' peak jerk (level 6), the ModifiedDMP's 0.65x.
 
 Generalisation: per start region, the movements to all goals (synthesised) form a series;
 LWR (and GPR when scikit-learn is present) is fitted with the held-out object positions
@@ -81,7 +81,8 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "n_starts": 7, "n_series": 6, "per_series": 5,
     "duration_s": 2.0, "dt": 0.01, "seed": 0,
     "start_noise_m": 0.003, "hub_noise_m": 0.002,
-    "level": 6,                 # target level; the deepest levels hold mixed small leaves
+    "level": -1,                # target level (negative: from the deepest)
+    "graph_level": 6,           # level of the transition-graph figure (readable size)
     "lam": 0.1,                 # joining fidelity (see synthesize)
     "primitive": "modified",    # encoding of the new movements: "modified" or "dmp"
     "goal_tolerance": 0.01,     # fraction of the workspace size
@@ -220,8 +221,10 @@ def run(config: dict[str, Any] | None, out_dir: Path,
     rows = disc["rows"]
     repro = [_normalised_rmse(synthesize(index, d.y[0], d.y[-1], level=cfg["level"],
                                          lam=cfg["lam"])[0], d) for d in demos]
-    repro_deep = [_normalised_rmse(synthesize(index, d.y[0], d.y[-1], level=-1,
-                                              lam=cfg["lam"])[0], d) for d in demos]
+    deepest = index.tree._level(cfg["level"]) == index.tree.n_levels - 1
+    repro_deep = repro if deepest else [
+        _normalised_rmse(synthesize(index, d.y[0], d.y[-1], level=-1, lam=cfg["lam"])[0], d)
+        for d in demos]
     gen = _generalise(index, cfg, starts, goals, disc["found"], demos, pairs)
     metrics: dict[str, Any] = {
         "n_demonstrations": len(demos), "n_starts": len(starts), "n_goals": len(goals),
@@ -429,7 +432,7 @@ def _figures(out_dir: Path, demos, found, index, cfg) -> dict[str, Path]:
                    alpha=0.6, label=f"level {lv} ({nodes.size} nodes)")
     ax.legend(fontsize="x-small")
     ax.set_title("node representatives per level")
-    lv = tree._level(cfg["level"])
+    lv = tree._level(cfg["graph_level"])
     nodes = tree.level_nodes(lv)
     pmat = index.graphs.matrix(lv).tocoo()
     ax = axes[0, 1]
