@@ -264,6 +264,26 @@ def test_index_round_trip_and_protection(db, monkeypatch):
         store.load_index("main")
 
 
+def test_index_protects_extra_clips_it_reads(db):
+    # e.g. the partner clips of a paired database: not in the tree, but needed to load it
+    store = MotionStore(db)
+    ids = store.add_clips([reach(i) for i in range(4)])
+    idx = build_index(store, "tree", clip_ids=ids[:2], epsilon=0.05, max_depth=4)
+    store.save_index("paired", idx.tree, idx.graphs, {"dt": 0.01}, protect=[ids[3]])
+    assert store.load_index("paired").clip_ids == tuple(ids[:2])   # still the tree's clips
+    with pytest.raises(ParameterError, match=r"used by index\(es\) \['paired'\]"):
+        store.remove(ids[3])
+    store.remove(ids[2])                                  # used by no index: removed
+    assert store.indexes() == ["paired", "tree"]
+    with pytest.raises(ParameterError, match="not in this store"):
+        store.save_index("bad", idx.tree, idx.graphs, protect=[ids[2]])
+    with pytest.raises(ParameterError, match="protect must be clip ids"):
+        store.save_index("bad", idx.tree, idx.graphs, protect=["x"])
+    assert store.indexes() == ["paired", "tree"]          # nothing written by the failures
+    store.remove(ids[3], force=True)
+    assert store.indexes() == ["tree"]
+
+
 def test_empty_store_and_mixed_dimensions_write_nothing(db):
     store = MotionStore(db)
     with pytest.raises(ParameterError, match="holds no clips"):

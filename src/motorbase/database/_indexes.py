@@ -9,7 +9,7 @@ dtype and shape; parameters as JSON. Nothing is pickled.
 from __future__ import annotations
 
 import sqlite3
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -45,24 +45,34 @@ class IndexTables:
 
     def save_index(self, name: str, tree: MotionTree, graphs: TransitionGraphs,
                    params: Mapping[str, Any] | None = None,
-                   scaler: StateScaler | None = None) -> None:
+                   scaler: StateScaler | None = None, *,
+                   protect: Iterable[int] = ()) -> None:
         """Store a built index under ``name`` (replacing one of that name), in one transaction.
 
         ``params`` (JSON) should say how it was built (split, epsilon, dt ...); the tree's
-        and graphs' own parameters and the ``scaler`` are stored beside them.
+        and graphs' own parameters and the ``scaler`` are stored beside them. The clips of
+        the tree's frames, and the clips in ``protect`` (others the index reads when loaded,
+        e.g. the partner clips of a paired database), can then not be removed from the store
+        without ``force`` (:meth:`MotionStore.remove`). ``StoredIndex.clip_ids`` stays the
+        tree's clips.
         """
         if not isinstance(tree, MotionTree) or not isinstance(graphs, TransitionGraphs):
             raise ParameterError("save_index needs a MotionTree and a TransitionGraphs")
         if graphs.n_levels != tree.n_levels:
             raise ParameterError(f"graphs have {graphs.n_levels} levels, tree {tree.n_levels}")
         clip_ids = sorted(int(c) for c in np.unique(tree.frame_clip))
+        try:
+            extra = {int(c) for c in protect}
+        except (TypeError, ValueError):
+            raise ParameterError(f"protect must be clip ids (integers), got {protect!r}") from None
+        guarded = sorted(set(clip_ids) | extra)
         meta = {"params": dict(params or {}), "tree": tree.params, "graphs": graphs.params,
                 "scaler": None if scaler is None else scaler.to_dict()}
         text = sch.to_json(meta, f"parameters of index {name!r}")
         parts = [("tree", tree.to_arrays()), ("graphs", graphs.to_arrays())]
         with self.transaction(), self._errors(f"save index {name!r}"):
             known = {r[0] for r in self._rows("SELECT id FROM clips")}
-            missing = [c for c in clip_ids if c not in known]
+            missing = [c for c in guarded if c not in known]
             if missing:
                 raise ParameterError(
                     f"index {name!r} refers to clip ids {missing[:5]} that are not in this store; "
@@ -70,7 +80,7 @@ class IndexTables:
             self._conn.execute("DELETE FROM indexes WHERE name = ?", (name,))
             self._conn.execute("INSERT INTO indexes VALUES (?,?,?)", (name, sch.utc_now(), text))
             self._conn.executemany("INSERT INTO index_clips VALUES (?,?)",
-                                   [(name, c) for c in clip_ids])
+                                   [(name, c) for c in guarded])
             for part, arrays in parts:
                 for key, arr in arrays.items():
                     dtype, shape, chunks = sch.array_to_chunks(arr)
@@ -107,8 +117,7 @@ class IndexTables:
             scaler = None if meta["scaler"] is None else StateScaler.from_dict(meta["scaler"])
         except (KeyError, TypeError) as exc:
             raise SerializationError(f"{where}: incomplete stored index ({exc!r})") from None
-        clip_ids = tuple(r[0] for r in self._rows(
-            "SELECT clip_id FROM index_clips WHERE index_name = ? ORDER BY clip_id", (name,)))
+        clip_ids = tuple(int(c) for c in np.unique(tree.frame_clip))
         return StoredIndex(name, tree, graphs, scaler, meta["params"], created, clip_ids)
 
     def remove_index(self, name: str) -> None:
