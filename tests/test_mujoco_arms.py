@@ -1,4 +1,4 @@
-"""MuJoCo two-arm scene (extra ``sim``): kinematics, contact, box, and a short ILC run."""
+"""MuJoCo two-arm scene (extra ``sim``): kinematics, contact, sliding, box, and ILC runs."""
 
 from __future__ import annotations
 
@@ -71,9 +71,39 @@ def test_short_force_ilc_reduces_error():
     assert history.report.converges and history.rms[-1] < 0.4 * history.rms[0]
 
 
+def _slide(friction_cone: str) -> np.ndarray:
+    """Normal force (N) while the pad, pressed into the table, slides 8 cm at 0.1 m/s."""
+    n = 401
+    ref = _hold(n, z=(0.35, 0.35))
+    k = np.arange(n)
+    ref[:, 0, 0] = 0.45 + 0.1 * 0.004 * np.clip(k - 150, 0, None)
+    ref[:, 0, 2] = 0.35 - 0.06 * np.clip(k / 100, 0, 1)
+    rec = MujocoArms("wipe", table_height=0.30, friction_cone=friction_cone).simulate(ref)
+    assert rec.position[0, -1, 0, 0] - rec.position[0, 200, 0, 0] > 0.075   # it does slide
+    return rec.contact_force[0, 200:, 0, 2]
+
+
+def test_sliding_pad_keeps_a_smooth_contact():
+    # elliptic friction cone: the 4 ms force samples change by < 0.1 N while sliding; the
+    # pyramidal cone makes the pad lose contact for 1 ms every ~19 ms (dips of > 1 N)
+    smooth, chatter = _slide("elliptic"), _slide("pyramidal")
+    assert smooth.min() > 4.0 and np.abs(np.diff(smooth)).max() < 0.1
+    assert np.abs(np.diff(chatter)).max() > 1.0
+
+
+def test_scenario_wipe_force_error_reduced_90_percent_monotone():
+    cfg = scenario.merge_config(scenario.DEFAULT_CONFIG, None)
+    rms = scenario.mujoco_wipe_task(cfg)["history"].rms
+    assert rms.size == cfg["mujoco"]["iterations"] <= 10
+    assert 1.0 - rms[-1] / rms[0] >= 0.90
+    assert np.all(np.diff(rms) <= 0.0)
+
+
 def test_bad_scene_input():
     with pytest.raises(ParameterError, match="scene"):
         scene_xml("kitchen")
+    with pytest.raises(ParameterError, match="friction_cone"):
+        scene_xml("wipe", friction_cone="round")
     with pytest.raises(ParameterError, match="multiple"):
         MujocoArms("free", dt=0.0025)
     with pytest.raises(ParameterError, match="shape"):

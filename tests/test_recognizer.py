@@ -95,6 +95,9 @@ def test_store_groups_round_trip(recordings, tmp_path):
         np.testing.assert_array_equal(db.states, mem.states)
         np.testing.assert_array_equal(db.partner, mem.partner)
         save_paired(store, db, "handover")
+        receiver = store.groups()[0].members[1][0]   # not in the tree, but read by load_paired
+        with pytest.raises(ParameterError, match="used by index"):
+            store.remove(receiver)
     with MotionStore(tmp_path / "h.db", readonly=True) as store:
         back = load_paired(store, "handover")
     a, b = Recognizer(db).run(recordings[5].passer.y), Recognizer(back).run(recordings[5].passer.y)

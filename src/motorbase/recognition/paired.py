@@ -263,6 +263,18 @@ def subset_paired(db: PairedDatabase, clips: Sequence[int], **tree_options: Any)
         clip_ids=tuple(db.clip_ids[c] for c in picked))
 
 
+def _pair_map(store: MotionStore, passer_role: str,
+              partner_role: str) -> tuple[dict[int, int], set[str]]:
+    """``{passer clip id: partner clip id}`` over the store's groups, and every role seen."""
+    found, pairs = set(), {}
+    for g in store.groups():
+        roles = {role: cid for cid, role in g.members}
+        found.update(roles)
+        if passer_role in roles and partner_role in roles:
+            pairs[roles[passer_role]] = roles[partner_role]
+    return pairs, found
+
+
 def paired_recordings(store: MotionStore, passer_role: str = "passer",
                       partner_role: str = "receiver", clip_ids: Sequence[int] | None = None
                       ) -> tuple[list[Trajectory], list[Trajectory], list[Any], list[int]]:
@@ -271,12 +283,7 @@ def paired_recordings(store: MotionStore, passer_role: str = "passer",
     With ``clip_ids`` only groups whose passer clip is listed, in that order. Labels are the
     passer clip's labels. ``ParameterError`` if there is none, naming the roles found.
     """
-    found, pairs = set(), {}
-    for g in store.groups():
-        roles = {role: cid for cid, role in g.members}
-        found.update(roles)
-        if passer_role in roles and partner_role in roles:
-            pairs[roles[passer_role]] = roles[partner_role]
+    pairs, found = _pair_map(store, passer_role, partner_role)
     order = sorted(pairs) if clip_ids is None else [int(c) for c in clip_ids]
     missing = [c for c in order if c not in pairs]
     if not order or missing:
@@ -308,11 +315,18 @@ def store_recordings(store: MotionStore, recordings: Sequence[HandoverRecording]
 
 def save_paired(store: MotionStore, db: PairedDatabase, name: str = "handover", *,
                 passer_role: str = "passer", partner_role: str = "receiver") -> None:
-    """Save the tree and graphs of ``db`` (built from ``store``) as index ``name``."""
+    """Save the tree and graphs of ``db`` (built from ``store``) as index ``name``.
+
+    The index holds the passer clips (its tree's); the partner clips that
+    :func:`load_paired` reads back are protected too, so neither can be removed from the
+    store while the index exists (``MotionStore.remove(..., force=True)`` drops the index).
+    """
     params = {"kind": PAIRED_KIND, "features": db.features.to_dict(), "dt": db.dt,
               "passer_role": passer_role, "partner_role": partner_role,
               "passer_clips": list(db.clip_ids)}
-    store.save_index(name, db.tree, db.graphs, params)
+    pairs = _pair_map(store, passer_role, partner_role)[0]
+    partners = [pairs[int(c)] for c in db.clip_ids if int(c) in pairs]
+    store.save_index(name, db.tree, db.graphs, params, protect=partners)
 
 
 def load_paired(store: MotionStore, name: str = "handover") -> PairedDatabase:

@@ -41,7 +41,7 @@ from ..sim.point_mass import BoxSpring, PointMassArms, Surface
 from ._base import ProgressCallback, ScenarioResult, merge_config
 
 __all__ = ["run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "wipe_task", "bimanual_task",
-           "obstacle_task"]
+           "obstacle_task", "mujoco_wipe_task", "mujoco_box_task"]
 
 TITLE = "ILC coupling: contact force, bimanual box, sensorless and time-scaled replay, obstacle"
 
@@ -58,7 +58,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
                  "separation_m": 0.25, "gain": 1.0, "cutoff_hz": 5.0},
     "mujoco": {"enabled": "auto", "iterations": 8, "render": True, "dt": 0.004,
                "table_offset_m": 0.004, "gain": 0.8, "box_gain": 0.5, "forgetting": 0.99,
-               "goal_shift_m": [0.04, 0.0, 0.04]},
+               "goal_shift_m": [0.04, 0.0, 0.04], "friction_cone": "elliptic"},
 }
 SMALL_CONFIG: dict[str, Any] = {**DEFAULT_CONFIG,
                                 "mujoco": {**DEFAULT_CONFIG["mujoco"], "enabled": False}}
@@ -203,22 +203,24 @@ def obstacle_task(cfg: dict[str, Any]) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------------ MuJoCo
-def mujoco_tasks(cfg: dict[str, Any], out_dir: Path) -> dict[str, Any]:
-    """Force and box tasks on the two MuJoCo arms (see :mod:`motorbase.sim.mujoco_arms`)."""
-    from ..sim.mujoco_arms import MujocoArms, import_mujoco
+def mujoco_wipe_task(cfg: dict[str, Any]) -> dict[str, Any]:
+    """Force task on the MuJoCo arms: arm 0 wipes a table 4 mm higher, arm 1 holds still.
 
-    mj = import_mujoco()
+    No same-trial feedback; ``L = gain / P_dc`` from the measured impulse response. The contact
+    slides on MuJoCo's elliptic friction cone (:mod:`motorbase.sim.mujoco_arms`: the pyramidal
+    one makes the pad chatter at 52 Hz, which left the reduction at 86.4 %).
+    """
+    from ..sim.mujoco_arms import MujocoArms
+
     mc = cfg["mujoco"]
-    sub = {**cfg, "dt": mc["dt"]}
-    t, s = _grid(sub)
-    out: dict[str, Any] = {"version": mj.__version__}
-    # force task: arm 0 wipes, arm 1 holds still
+    t, s = _grid({**cfg, "dt": mc["dt"]})
     top = 0.30
     wipe = wipe_stroke(t, s, top, cfg["wipe"]["penetration_m"], x0=0.42, y0=-0.15, length=0.22)
     hold = np.tile([0.5, 0.25, 0.45], (t.size, 1))
     dmps = [_fit(t, wipe, cfg["n_basis"]), _fit(t, hold, cfg["n_basis"])]
     start = time.perf_counter()
-    env = MujocoArms("wipe", table_height=top + mc["table_offset_m"], dt=mc["dt"])
+    env = MujocoArms("wipe", table_height=top + mc["table_offset_m"], dt=mc["dt"],
+                     friction_cone=mc["friction_cone"])
     source = ContactForceError(force_profile(cfg["wipe"]["force_n"], dmps[0].phase_system.alpha_x),
                                agent=0, n_agents=2)
     plant = CoupledArmsPlant(dmps, env, source, mode="velocity+acceleration")
@@ -227,9 +229,16 @@ def mujoco_tasks(cfg: dict[str, Any], out_dir: Path) -> dict[str, Any]:
     ilc = ILC.for_plant(plant, gain=gain, cutoff_hz=cfg["wipe"]["cutoff_hz"])
     hist = ilc.learn(plant, mc["iterations"], lifted=lifted)
     replay = plant.run(ilc.coupling_, feedback=False)
-    out["wipe"] = {"history": hist, "gain": gain, "time": time.perf_counter() - start,
-                   "replay": replay, "first": plant.run(np.zeros_like(ilc.coupling_))}
-    # box task: leader goal changes, follower learns the relative position
+    return {"history": hist, "gain": gain, "time": time.perf_counter() - start,
+            "replay": replay, "first": plant.run(np.zeros_like(ilc.coupling_))}
+
+
+def mujoco_box_task(cfg: dict[str, Any]) -> dict[str, Any]:
+    """Box task on the MuJoCo arms: the leader's goal changes, the follower learns."""
+    from ..sim.mujoco_arms import MujocoArms
+
+    mc = cfg["mujoco"]
+    t, s = _grid({**cfg, "dt": mc["dt"]})
     start = time.perf_counter()
     leader = np.c_[0.45 + 0.2 * _mj(s), np.full_like(s, -0.15), 0.35 + 0.1 * _mj(s)]
     offset = np.array([0.0, 0.3, 0.0])
@@ -244,9 +253,20 @@ def mujoco_tasks(cfg: dict[str, Any], out_dir: Path) -> dict[str, Any]:
     ilc = ILC.for_plant(plant, gain=gain, cutoff_hz=cfg["bimanual"]["cutoff_hz"],
                         forgetting=mc["forgetting"])
     hist = ilc.learn(plant, mc["iterations"], lifted=lifted)
-    out["box"] = {"history": hist, "gain": gain, "time": time.perf_counter() - start}
-    if mc["render"]:
-        out["frames"] = _render(env, plant, ilc.coupling_)
+    return {"history": hist, "gain": gain, "time": time.perf_counter() - start,
+            "env": env, "plant": plant, "coupling": ilc.coupling_.copy()}
+
+
+def mujoco_tasks(cfg: dict[str, Any], out_dir: Path) -> dict[str, Any]:
+    """Force and box tasks on the two MuJoCo arms (see :mod:`motorbase.sim.mujoco_arms`)."""
+    from ..sim.mujoco_arms import import_mujoco
+
+    mj = import_mujoco()
+    out: dict[str, Any] = {"version": mj.__version__, "wipe": mujoco_wipe_task(cfg)}
+    box = mujoco_box_task(cfg)
+    out["box"] = {k: box[k] for k in ("history", "gain", "time")}
+    if cfg["mujoco"]["render"]:
+        out["frames"] = _render(box["env"], box["plant"], box["coupling"])
     return out
 
 

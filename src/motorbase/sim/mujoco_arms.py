@@ -11,7 +11,9 @@ a 6-axis force/torque sensor (``force`` + ``torque`` sensors at the wrist site).
 
 ``"wipe"`` a table whose top lies at ``table_height`` (unknown to the task); the top is a
            light plate on a vertical spring-damper joint of stiffness ``table_stiffness``
-           (rigid pad-plate contact, so the surface compliance is exactly that spring);
+           (near-rigid pad-plate contact: MuJoCo's default contact softness lets the pad sink
+           about 0.05 mm at 10 N against the spring's 2 mm, so the surface compliance is
+           that spring's to ~3 %);
 ``"box"``  a box held between the two tools, modelled as a stiff 6-D spring (a soft weld
            equality of stiffness ``box_stiffness``) and drawn as a box between the hands;
 ``"free"`` neither.
@@ -24,10 +26,21 @@ about the tool axis left free: ``q_d' = J^+ (v + K_ik e) + (I - J^+ J) k_n (q_ho
 joint impedance with gravity and Coriolis compensation:
 ``tau = K_q (q_d - q) + D_q (q_d' - q') + c(q, q')``.
 
+Friction. Pad and plate slide with Coulomb friction (mu = 0.05) on MuJoCo's elliptic
+(exact second-order) friction cone, ``friction_cone="elliptic"``. With the default pyramidal
+approximation the sliding pad limit-cycles on the plate: the penetration under 10-13 N stays at
+5-50 um and every ~19 ms (52 Hz) it reaches zero, the contact is lost for one 1 ms step (13 N
+-> 0.3 N) and the plate springs back (measured on the wiping stroke: 32 losses in 0.7 s, 1 kHz
+force ripple 2.6 N rms). A real pad sliding on a table does not do that, and a frictionless
+contact (condim 1) shows none either, so it is the cone approximation, not the physics: with the
+elliptic cone the contact holds throughout and the ripple is 0.003 N. ``"pyramidal"`` is kept
+for comparison.
+
 Measurements (world frame): tool position, velocity and orientation; ``contact_force`` and
 ``box_force`` = the external force on each tool from the wrist sensor, ``-R s_f - m_tool g``
-(the tool's inertia is neglected; it weighs 0.1 kg), averaged over the 1 kHz readings of each
-sampling period (the rigid pad-plate contact chatters at the millisecond scale).
+(the tool's inertia is neglected: it weighs 0.1 kg, so free-air readings are ``-m_tool a``,
+about 0.1 N on the wiping stroke), averaged over the 1 kHz readings of each sampling period
+(an anti-alias mean, as an F/T sensor's onboard filter would do).
 """
 
 from __future__ import annotations
@@ -49,6 +62,7 @@ LWR4 = {"shoulder": 0.31, "upper_arm": 0.40, "forearm": 0.39, "flange": 0.078,
 TOOL_MASS = 0.1
 TOOL_OFFSET = 0.06     # tool tip beyond the flange (m)
 SCENES = ("wipe", "box", "free")
+CONES = ("elliptic", "pyramidal")
 
 
 def import_mujoco() -> Any:
@@ -95,14 +109,17 @@ def lwr4_arm_xml(name: str, pos: ArrayLike, yaw_deg: float = 0.0) -> str:
 
 
 def scene_xml(scene: str = "wipe", table_height: float = 0.3, table_stiffness: float = 5000.0,
-              box_stiffness: float = 2000.0, base_y: float = 0.45) -> str:
-    """MJCF of the two-arm scene (see the module docstring)."""
+              box_stiffness: float = 2000.0, base_y: float = 0.45,
+              friction_cone: str = "elliptic") -> str:
+    """MJCF of the two-arm scene (see the module docstring, also for ``friction_cone``)."""
     if scene not in SCENES:
         raise ParameterError(f"scene must be one of {SCENES}, got {scene!r}")
+    if friction_cone not in CONES:
+        raise ParameterError(f"friction_cone must be one of {CONES}, got {friction_cone!r}")
     table = ""
     if scene == "wipe":
-        # compliant top: a light plate on a vertical spring-damper joint (stiffness k_env), rigid
-        # pad-plate contact, so the surface compliance is exactly k_env (no solver softness)
+        # compliant top: a light plate on a vertical spring-damper joint (stiffness k_env); the
+        # pad-plate contact is near-rigid, so the surface compliance is ~k_env
         damping = 2.0 * np.sqrt(table_stiffness * 0.5)
         table = (f'<geom name="table" type="box" pos="0.55 0 {table_height - 0.06}" '
                  f'size="0.35 0.5 0.04" rgba=".55 .4 .25 1" contype="0" conaffinity="0"/>'
@@ -121,7 +138,8 @@ def scene_xml(scene: str = "wipe", table_height: float = 0.3, table_stiffness: f
                     f'solref="-{box_stiffness} -{damping}" solimp="0.99 0.99 0.001"/></equality>')
     return f"""<mujoco model="motorbase_two_lwr4">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81"/>
+  <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81"
+          cone="{friction_cone}"/>
   <visual><global offwidth="640" offheight="480"/></visual>
   <worldbody>
     <light pos="0.5 0 2.5" dir="0 0 -1" diffuse=".8 .8 .8"/>
@@ -171,6 +189,9 @@ class MujocoArms:
     dt : float
         Sampling step of references and records (s); the physics and the joint controller run
         at 1 kHz in between, the references interpolated linearly.
+    friction_cone : {"elliptic", "pyramidal"}
+        MuJoCo friction cone of the pad-plate contact (module docstring: the pyramidal one
+        makes the sliding pad chatter).
     """
 
     n_arms = 2
@@ -182,7 +203,7 @@ class MujocoArms:
                  table_stiffness: float = 5000.0, box_stiffness: float = 2000.0,
                  joint_stiffness: float = 800.0, joint_damping: float = 40.0,
                  ik_gain: float = 20.0, orientation: ArrayLike | None = None,
-                 dt: float = 0.004) -> None:
+                 dt: float = 0.004, friction_cone: str = "elliptic") -> None:
         steps = dt / self.physics_dt
         if not np.isfinite(steps) or steps < 1 or abs(steps - round(steps)) > 1e-9:
             raise ParameterError(f"dt must be a whole multiple of the 1 ms physics step, got {dt!r}")
@@ -190,7 +211,8 @@ class MujocoArms:
         mj = import_mujoco()
         self.mj, self.scene = mj, scene
         self.model = mj.MjModel.from_xml_string(scene_xml(scene, table_height, table_stiffness,
-                                                          box_stiffness))
+                                                          box_stiffness,
+                                                          friction_cone=friction_cone))
         self.data, self.kin = mj.MjData(self.model), mj.MjData(self.model)
         self.surfaces = ("table",) if scene == "wipe" else ()
         self.kq, self.dq, self.ik_gain = float(joint_stiffness), float(joint_damping), float(ik_gain)
