@@ -10,7 +10,7 @@ from motorbase import Trajectory, load_primitive
 from motorbase.core.limit_cycle import LimitCycle
 from motorbase.errors import ParameterError, TrajectoryError
 from motorbase.primitives.rhythmic_dmp import RhythmicDMP, orbital_distance
-from motorbase.primitives.transient_rhythmic_dmp import TransientRhythmicDMP
+from motorbase.primitives.transient_rhythmic_dmp import HopfTransientsWarning, TransientRhythmicDMP
 
 PERIOD, DT, T_TR, CENTRE = 1.0, 2e-3, 2.0, np.array([0.3, -0.1])
 
@@ -189,7 +189,13 @@ def test_several_transients_in_one_primitive():
         assert np.sqrt(np.mean(err[out.t <= t_tr] ** 2)) < 0.05 * amp
         assert np.sqrt(np.mean(err[out.t > t_tr] ** 2)) < 0.02 * amp
     with pytest.raises(ParameterError, match="start_radii"):
-        TransientRhythmicDMP().fit(demos + demos[:1])
+        TransientRhythmicDMP(radial="linear").fit(demos + demos[:1])
+    # the Hopf law cannot hold a second transient (2.2-2.7 % measured): the fit says so
+    with pytest.warns(HopfTransientsWarning, match="radial='linear'"):
+        hopf = TransientRhythmicDMP(n_rings=6).fit(demos)
+    out = hopf.rollout(y0=demos[1].y[0] + 0.01)
+    err = np.linalg.norm(out.y - demos[1].y, axis=1)
+    assert np.sqrt(np.mean(err[out.t <= 1.5] ** 2)) > 0.01 * amp    # 10x the linear law's
 
 
 def test_bad_input_messages(demo):

@@ -11,7 +11,8 @@ from .frequency import (AdaptiveFrequencyOscillator, DrivenRollout, OscillatorTr
                         drive, estimate_period, fundamental_phase, lock_in_time, transient_end)
 from .periodic_cartesian import PeriodicCartesianDMP, PeriodicCartesianRunner
 from .rhythmic_dmp import RHYTHMIC_FIT_METHODS, PeriodicRunner, RhythmicDMP, orbital_distance
-from .transient_rhythmic_dmp import RING_SPACINGS, TRANSIENT_FIT_METHODS, TransientRhythmicDMP
+from .transient_rhythmic_dmp import (RING_SPACINGS, TRANSIENT_FIT_METHODS, HopfTransientsWarning,
+                                     TransientRhythmicDMP)
 from .quaternion_dmp import (QUATERNION_FIT_METHODS, QUATERNION_PRESETS, QUATERNION_SCALINGS,
                              QuaternionDMP, QuaternionDMPRunner)
 
@@ -20,7 +21,8 @@ __all__ = ["Primitive", "load_primitive", "Runner", "DMP", "DMPRunner", "FIT_MET
            "QUATERNION_PRESETS", "QUATERNION_SCALINGS", "CartesianDMP", "CartesianDMPRunner",
            "ModifiedDMP", "ModifiedDMPRunner", "JoinedModifiedDMP", "fit_segments", "TARGET_SHAPES",
            "MODIFIED_SCALINGS", "MODIFIED_FIT_METHODS", "RhythmicDMP", "PeriodicRunner",
-           "orbital_distance", "RHYTHMIC_FIT_METHODS", "TransientRhythmicDMP", "RING_SPACINGS",
+           "orbital_distance", "RHYTHMIC_FIT_METHODS", "TransientRhythmicDMP", "HopfTransientsWarning",
+           "RING_SPACINGS",
            "TRANSIENT_FIT_METHODS", "PeriodicCartesianDMP", "PeriodicCartesianRunner",
            "AdaptiveFrequencyOscillator", "OscillatorTrace", "PeriodEstimate", "DrivenRollout", "drive",
            "estimate_period", "fundamental_phase", "lock_in_time", "transient_end"]

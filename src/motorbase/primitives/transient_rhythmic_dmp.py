@@ -36,6 +36,7 @@ demonstration whose start posture is nearest to ``y0``.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -52,7 +53,18 @@ from ._base import as_positive
 from .frequency import estimate_period, transient_end
 from .rhythmic_dmp import RhythmicDMP, Start, _PeriodicPrimitive
 
-__all__ = ["TransientRhythmicDMP", "RING_SPACINGS", "TRANSIENT_FIT_METHODS"]
+__all__ = ["TransientRhythmicDMP", "RING_SPACINGS", "TRANSIENT_FIT_METHODS",
+           "HopfTransientsWarning"]
+
+
+class HopfTransientsWarning(UserWarning):
+    """Several transients fitted with the Hopf radial law, which represents them poorly.
+
+    From outside the cycle the Hopf radius falls to it within ``~3.9 tau / (2 gamma)``
+    whatever the start radius, so a second transient as long as the first cannot be
+    encoded: measured 2.2-2.7 % of the amplitude against 0.1 % with ``radial="linear"``
+    (docs/periodic.md, "Several transients in one primitive").
+    """
 
 RING_SPACINGS = ("radius", "time")
 TRANSIENT_FIT_METHODS = ("positions", "forcing-ls")
@@ -210,6 +222,12 @@ class TransientRhythmicDMP(_PeriodicPrimitive):
         if len({d.n_dims for d in demos}) != 1:
             raise TrajectoryError(f"all demonstrations need the same dimensions, got "
                                   f"{[d.n_dims for d in demos]}")
+        if len(demos) > 1 and self.radial == "hopf":
+            warnings.warn(f"fitting {len(demos)} transients with radial='hopf': from outside the "
+                          "cycle the Hopf radius settles too fast to encode a second transient "
+                          "(measured 2.2-2.7 % of the amplitude against 0.1 % with "
+                          "radial='linear'); use TransientRhythmicDMP(radial='linear')",
+                          HopfTransientsWarning, stacklevel=2)
         first = demos[0]
         if period is None:
             period = estimate_period(first.slice(first.t[0] + 0.5 * first.duration,
