@@ -261,3 +261,67 @@ def test_property_converges_and_reproduces(n_dims, duration, seed, goal_shift):
     # spec 1.1(e): after 3 tau the error is below 1e-3 of the movement's scale
     scale = max(np.abs(goal - dmp.y0_).max(), np.ptp(demo.y, axis=0).max())
     assert np.abs(out.y[-1] - goal).max() < 1e-3 * scale
+
+
+def _reference_position_fit(dmp, demo):
+    """Straightforward position fit: dense regressors, every basis response by the
+    state-space loop of ``simulate``, ridge normal equations by ``numpy.linalg.solve``."""
+    t = demo.t - demo.t[0]
+    tau, dt, y = demo.duration, float(demo.dt), demo.y
+    disc = dmp.discretization(tau, dt)
+    x, xd, big_phi, big_phi_dt = dmp._compute_regressors(t, tau)
+    design = disc.simulate(np.zeros((2, dmp.n_basis)), disc.input_terms(big_phi, big_phi_dt))[:, 0]
+    k = dmp.alpha_z * dmp.beta
+    y0, goal = y[0], y[-1]
+    u0 = np.broadcast_to(k * goal, y.shape).copy()
+    du0 = np.zeros_like(y)
+    if dmp.scaling == "pastor":
+        u0 -= k * (goal - y0) * x[:, None]
+        du0 -= k * (goal - y0) * xd[:, None]
+    free = disc.simulate(np.stack([y0, tau * demo.yd[0]]), disc.input_terms(u0, du0))[:, 0]
+    gram = design.T @ design
+    gram += dmp.ridge * np.trace(gram) / dmp.n_basis * np.eye(dmp.n_basis)
+    return np.linalg.solve(gram, design.T @ (y - free)) / dmp._scale(y0, goal)
+
+
+@pytest.mark.parametrize("kw", [dict(n_basis=50), dict(n_basis=50, scaling="pastor"),
+                                dict(n_basis=100, width_rule="jsi", hold="linear"),
+                                dict(n_basis=10), dict(n_basis=60, beta_z=3.0)])
+def test_position_fit_equals_reference_implementation(demo3, kw):
+    from motorbase.primitives.dmp import clear_caches
+
+    clear_caches()
+    dmp = DMP(**kw).fit(demo3)
+    ref = DMP(**kw).fit(demo3)
+    ref.weights_ = _reference_position_fit(ref, demo3)
+    out, want = dmp.rollout().y, ref.rollout().y
+    assert np.abs(out - want).max() < 1e-10 * np.abs(want).max()
+    warm = DMP(**kw).fit(demo3)                       # design from the cache: same numbers
+    np.testing.assert_array_equal(warm.weights_, dmp.weights_)
+
+
+def test_fit_start_velocity_is_the_trajectory_derivative(demo3):
+    dmp = DMP(n_basis=20).fit(demo3)
+    np.testing.assert_array_equal(dmp.yd0_, demo3.yd[0])
+    given = Trajectory(demo3.t, demo3.y, yd=np.full(demo3.y.shape, 0.25))
+    np.testing.assert_array_equal(DMP(n_basis=20).fit(given).yd0_, np.full(3, 0.25))
+
+
+def test_leading_zero_gram_equals_full_product():
+    from motorbase.primitives._fitting import leading_zero_gram
+
+    rng = np.random.default_rng(5)
+    starts = np.sort(rng.integers(0, 900, 40))
+    rows = rng.normal(size=(40, 1000))
+    rows[np.arange(1000)[None, :] < starts[:, None]] = 0.0
+    np.testing.assert_allclose(leading_zero_gram(rows, starts), rows @ rows.T,
+                               rtol=1e-13, atol=1e-12)
+
+
+def test_start_velocity_matches_gradient_on_uneven_grid():
+    from motorbase.primitives._fitting import start_velocity
+
+    rng = np.random.default_rng(2)
+    t = np.cumsum(rng.uniform(0.9e-3, 1.1e-3, 60))
+    traj = Trajectory(t, rng.normal(size=(60, 2)))
+    np.testing.assert_array_equal(start_velocity(traj), traj.yd[0])

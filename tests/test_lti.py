@@ -87,3 +87,61 @@ def test_expm_small_equals_scipy(scale):
     m[2:, :2] = 0.0
     ref = expm(m)
     np.testing.assert_allclose(expm_small(m), ref, rtol=1e-12, atol=1e-14 * np.abs(ref).max())
+
+
+def _longdouble_positions(disc, u, du):
+    """State-space loop x_{k+1} = Ad x_k + v_k in extended precision (reference)."""
+    ld = np.longdouble
+    ad, g0, g1, h0, h1 = (np.asarray(getattr(disc, k), dtype=ld)
+                          for k in ("Ad", "g0", "g1", "h0", "h1"))
+    u, du = u.astype(ld), du.astype(ld)
+    state = np.zeros((2, u.shape[1]), dtype=ld)
+    out = np.zeros(u.shape, dtype=ld)
+    for k in range(u.shape[0] - 1):
+        v = (g0[:, None] * u[k] + g1[:, None] * u[k + 1]
+             + h0[:, None] * du[k] + h1[:, None] * du[k + 1])
+        state = ad @ state + v
+        out[k + 1] = state[0]
+    return out
+
+
+@pytest.mark.parametrize("hold, beta",
+                         [("cubic", 6.25), ("linear", 6.25), ("cubic", 2.0), ("cubic", 20.0)])
+def test_windowed_positions_equal_dense(hold, beta):
+    rng = np.random.default_rng(3)
+    n, n_in, width = 700, 12, 90
+    disc = SpringDamperDiscretization(25.0, beta, 0.7, 1e-3, hold)
+    starts = np.sort(rng.integers(0, n - width + 1, n_in))
+    starts[:2] = (0, 1)                                    # windows at the first samples
+    starts[-1] = n - width                                 # and flush with the end
+    u, du = rng.normal(size=(2, n_in, width))
+    dense_u, dense_du = np.zeros((2, n, n_in))
+    for i, s in enumerate(starts):
+        dense_u[s:s + width, i], dense_du[s:s + width, i] = u[i], du[i]
+    out = disc.windowed_positions(starts, u, du, n)
+    assert out.shape == (n_in, n)
+    ref = _longdouble_positions(disc, dense_u, dense_du)
+    scale = np.abs(ref).max(axis=0)
+    assert np.max(np.abs(out.T - ref).max(axis=0) / scale) < 1e-12
+    dense = disc.positions(np.zeros((2, n_in)), dense_u, dense_du)
+    assert np.max(np.abs(out.T - dense).max(axis=0) / scale) < 1e-12
+
+
+def test_unit_responses_equal_positions():
+    disc = SpringDamperDiscretization(25.0, 6.25, 1.3, 2e-3)
+    n = 400
+    x0 = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    u = np.zeros((n, 3))
+    u[:, 2] = 1.0
+    np.testing.assert_array_equal(disc.unit_responses(n), disc.positions(x0, u, np.zeros((n, 3))))
+    assert disc.unit_responses(1).shape == (1, 3) and disc.unit_responses(2).shape == (2, 3)
+
+
+def test_van_loan_extra_zoh_column_equals_separate_chain():
+    from motorbase.core.lti import van_loan_chain
+    a_h = np.array([[0.0, 1.0], [-156.25, -25.0]]) * 0.01
+    b, c = np.array([0.0, 0.01]), np.array([0.01, 0.0])
+    joint = van_loan_chain(a_h, b, 3, (c,))
+    for got, want in zip(joint[:5], van_loan_chain(a_h, b, 3)):
+        np.testing.assert_array_equal(got, want)
+    np.testing.assert_allclose(joint[5], van_loan_chain(a_h, c, 0)[1], rtol=1e-14, atol=0)

@@ -16,6 +16,7 @@ Width rules (``h_i`` from the spacing ``dc_i = |c_{i+1} - c_i|``, last width cop
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -23,7 +24,7 @@ from numpy.typing import ArrayLike
 from ..errors import ParameterError
 
 __all__ = ["GaussianBasis", "WIDTH_RULES", "widths_from_centers", "normalize_log_activations",
-           "normalized_slope"]
+           "normalized_slope", "KernelWindows", "WINDOW_LOG_CUT"]
 
 WIDTH_RULES = ("reference", "jsi", "overlap")
 
@@ -48,6 +49,22 @@ def widths_from_centers(centers: np.ndarray, rule: str = "reference") -> np.ndar
 
 
 _LOG_FLOOR = -700.0   # exp(-700) = 9.9e-305: still a normal double
+WINDOW_LOG_CUT = 41.5  # windowed kernels: psi_i < exp(-41.5) = 9.5e-19 count as exactly 0
+_WINDOW_MIN_SUM = 1e-3  # ... provided every sample's kernel sum is at least this
+
+
+class KernelWindows(NamedTuple):
+    """Normalised kernels stored only on a window of samples around each centre.
+
+    Kernel ``i`` occupies samples ``starts[i] .. starts[i] + W - 1`` of the grid and is exactly 0
+    elsewhere (see :meth:`GaussianBasis.windowed_normalized_with_slope`).
+    """
+
+    starts: np.ndarray   # (N,) int, first sample of each window
+    index: np.ndarray    # (N, W) int, the grid sample of each window entry
+    x: np.ndarray        # (N, W) phase at those samples
+    phi: np.ndarray      # (N, W) normalised kernels phi_i
+    slope: np.ndarray    # (N, W) d phi_i / dx
 
 
 def normalize_log_activations(log_a: np.ndarray) -> np.ndarray:
@@ -120,6 +137,20 @@ class GaussianBasis:
         centers = np.asarray(centers, dtype=float)
         return cls(centers, widths_from_centers(centers, rule))
 
+    @classmethod
+    def _trusted(cls, centers: np.ndarray, widths: np.ndarray) -> "GaussianBasis":
+        """Basis from arrays known to be valid (finite centres, positive widths): no checks.
+
+        For callers that build centres and widths themselves (e.g. ``DMP.basis``, which
+        rebuilds its basis on every fit); the arrays are made read-only, not copied.
+        """
+        basis = object.__new__(cls)
+        for name, value in (("centers", centers), ("widths", widths)):
+            value = np.asarray(value, dtype=float)
+            value.setflags(write=False)
+            object.__setattr__(basis, name, value)
+        return basis
+
     @property
     def n_basis(self) -> int:
         """Number of kernels N."""
@@ -149,3 +180,63 @@ class GaussianBasis:
         log_slope = np.subtract.outer(x, self.centers)
         log_slope *= -2.0 * self.widths
         return phi, normalized_slope(phi, log_slope)
+
+    def windowed_normalized_with_slope(self, x: ArrayLike,
+                                       cut: float = WINDOW_LOG_CUT) -> KernelWindows | None:
+        """``phi`` and ``d phi/dx`` on a monotone phase grid, each kernel on its own window.
+
+        A Gaussian is negligible far from its centre: ``psi_i(x) < exp(-cut)`` when
+        ``h_i (x - c_i)^2 > cut``. Every kernel is evaluated on one window of ``W`` consecutive
+        samples (``W`` = the widest such band) and is exactly 0 outside it, so the cost is
+        ``N W`` instead of ``N T``. The kernel sum of each sample is accumulated over the
+        windows that cover it; as long as it is at least 1e-3 the dropped terms change
+        ``phi`` by less than ``N exp(-cut) / 1e-3 ~ 5e-14`` of a row (which sums to 1), i.e.
+        below the rounding of the dense evaluation.
+
+        Parameters
+        ----------
+        x : array-like, shape (T,)
+            Phase samples, strictly monotone (increasing or decreasing).
+        cut : float
+            Log threshold below which a kernel counts as 0.
+
+        Returns
+        -------
+        KernelWindows or None
+            ``None`` when windows would not save work (``2 (W + 2) > T``) or some sample's
+            kernel sum is below the floor; use :meth:`normalized_with_slope` then.
+        """
+        x = np.asarray(x, dtype=float)
+        n = x.shape[0]
+        c, h = self.centers, self.widths
+        half = np.sqrt(cut / h)
+        grid = -x if n > 1 and x[0] > x[-1] else x      # increasing copy for searchsorted
+        sign = -1.0 if grid is not x else 1.0
+        lo = np.searchsorted(grid, np.minimum(sign * (c - half), sign * (c + half)), side="left")
+        hi = np.searchsorted(grid, np.maximum(sign * (c - half), sign * (c + half)), side="right")
+        width = int((hi - lo).max())
+        if width < 1 or 2 * (width + 2) > n:
+            return None
+        starts = np.minimum(lo, n - width)
+        index = starts[:, None] + np.arange(width)
+        xw = x[index]
+        dist = xw - c[:, None]
+        psi = np.square(dist)
+        psi *= -h[:, None]
+        if psi.min() < _LOG_FLOOR:                     # only on odd grids: keep exact zeros
+            low = psi < _LOG_FLOOR
+            np.maximum(psi, _LOG_FLOOR, out=psi)
+            np.exp(psi, out=psi)
+            np.copyto(psi, 0.0, where=low)
+        else:
+            np.exp(psi, out=psi)
+        flat = index.ravel()
+        total = np.bincount(flat, psi.ravel(), minlength=n)
+        if total.min() < _WINDOW_MIN_SUM:
+            return None
+        psi /= total[index]                             # now phi
+        dist *= -2.0 * h[:, None]                       # g_i = d log psi_i / dx
+        mean = np.bincount(flat, (psi * dist).ravel(), minlength=n)
+        dist -= mean[index]
+        dist *= psi                                     # d phi_i/dx = phi_i (g_i - sum phi_j g_j)
+        return KernelWindows(starts, index, xw, psi, dist)

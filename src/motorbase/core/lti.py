@@ -25,7 +25,9 @@ If the input is itself a cubic polynomial over each step the update is exact.
 A whole rollout is then a linear recurrence with known input, which by the
 Cayley--Hamilton theorem (``Ad^2 = tr(Ad) Ad - det(Ad) I``) reduces to one second-order
 IIR filter per state component, run by ``scipy.signal.lfilter`` over all degrees of
-freedom (and batch members) at once.
+freedom (and batch members) at once. ``windowed_positions`` does the same for many inputs
+that are non-zero only on short windows (filtering the windows, then copying in the free
+decay), ``unit_responses`` gives the responses to a unit start state and a unit input.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from .validation import as_positive
 __all__ = ["SpringDamperDiscretization", "HOLDS", "discretize", "van_loan_chain", "expm_small"]
 
 HOLDS = ("cubic", "linear")
+_TAIL_BLOCK = 16   # block length of the free-tail products in windowed_positions
 
 
 def expm_small(matrix: np.ndarray) -> np.ndarray:
@@ -60,29 +63,36 @@ def expm_small(matrix: np.ndarray) -> np.ndarray:
     a = a / 2.0**squarings
     term = np.eye(a.shape[0])
     result = term.copy()
-    for k in range(1, 17):
-        term = term @ a / k
+    product = np.empty_like(term)
+    for k in range(1, 17):                 # term = term @ a / k, without temporaries
+        np.matmul(term, a, out=product)
+        np.divide(product, k, out=term)
         result += term
     for _ in range(squarings):
         result = result @ result
     return result
 
 
-def van_loan_chain(a_h: np.ndarray, b_h: np.ndarray, order: int) -> list[np.ndarray]:
-    """Return ``[Ad, G_0 .. G_order]`` with ``G_j = int_0^1 e^{A h (1-s)} b h s^j / j! ds``.
+def van_loan_chain(a_h: np.ndarray, b_h: np.ndarray, order: int,
+                   zoh: tuple[np.ndarray, ...] = ()) -> list[np.ndarray]:
+    """Return ``[Ad, G_0 .. G_order, Z_1 ..]`` with ``G_j = int_0^1 e^{A h (1-s)} b h s^j / j! ds``.
 
     Time is in units of the step (``s = t/h``), so every block is O(1) and the matrix
-    exponential is well conditioned even for small steps.
+    exponential is well conditioned even for small steps. Each extra input ``c`` in ``zoh``
+    adds its zero-order-hold weight ``Z = int_0^1 e^{A h (1-s)} c ds`` from the same exponential.
     """
     n = a_h.shape[0]
     m = order + 1
-    big = np.zeros((n + m, n + m))
+    size = n + m + len(zoh)
+    big = np.zeros((size, size))
     big[:n, :n] = a_h
     big[:n, n] = b_h
     for j in range(order):
         big[n + j, n + j + 1] = 1.0
+    for j, c in enumerate(zoh):
+        big[:n, n + m + j] = c
     e = expm_small(big)
-    return [e[:n, :n]] + [e[:n, n + j].copy() for j in range(m)]
+    return [e[:n, :n]] + [e[:n, n + j].copy() for j in range(m + len(zoh))]
 
 
 @dataclass(frozen=True)
@@ -125,7 +135,7 @@ class SpringDamperDiscretization:
         a_h = np.array([[0.0, 1.0], [-self.alpha * self.beta, -self.alpha]]) * (h / self.tau)
         b_acc = np.array([0.0, 1.0]) * (h / self.tau)
         b_vel = np.array([1.0, 0.0]) * (h / self.tau)
-        ad, c0, c1, c2, c3 = van_loan_chain(a_h, b_acc, 3)
+        ad, c0, c1, c2, c3, vel = van_loan_chain(a_h, b_acc, 3, (b_vel,))
         if self.hold == "cubic":
             g0 = c0 - 6.0 * c2 + 12.0 * c3
             g1 = 6.0 * c2 - 12.0 * c3
@@ -134,12 +144,18 @@ class SpringDamperDiscretization:
         else:
             g0, g1 = c0 - c1, c1
             h0 = h1 = np.zeros(2)
-        vel = van_loan_chain(a_h, b_vel, 0)[1]
         for name, value in (("Ad", ad), ("g0", g0), ("g1", g1), ("h0", h0), ("h1", h1),
                             ("acc_zoh", c0), ("vel_zoh", vel)):
             value = np.array(value)
             value.setflags(write=False)
             object.__setattr__(self, name, value)
+        tr = float(ad[0, 0] + ad[1, 1])
+        det = float(ad[0, 0] * ad[1, 1] - ad[0, 1] * ad[1, 0])
+        object.__setattr__(self, "_char", (tr, det))         # Ad^2 = tr Ad - det I
+        taps0 = self._compute_taps(0)
+        for value in taps0:
+            value.setflags(write=False)
+        object.__setattr__(self, "_taps0", taps0)
 
     # ------------------------------------------------------------------ inputs
     def input_terms(self, u: np.ndarray, du: np.ndarray) -> np.ndarray:
@@ -166,6 +182,9 @@ class SpringDamperDiscretization:
 
     def _step_taps(self, c: int) -> tuple[np.ndarray, np.ndarray]:
         """FIR taps on ``(u_k, u_{k+1}, u_{k+2})`` and on ``du`` of ``v_{k+1} + (Ad - tr I) v_k``."""
+        return self._taps0 if c == 0 else self._compute_taps(c)
+
+    def _compute_taps(self, c: int) -> tuple[np.ndarray, np.ndarray]:
         m = self.Ad - np.trace(self.Ad) * np.eye(2)
         taps = []
         for a, b in ((self.g0, self.g1), (self.h0, self.h1)):
@@ -252,6 +271,119 @@ class SpringDamperDiscretization:
             e += tdu[2] * du[2:]
         out[2:] = self._recurrence(e, out[0], out[1])
         return out
+
+    def windowed_positions(self, starts: np.ndarray, u: np.ndarray, du: np.ndarray,
+                           n: int) -> np.ndarray:
+        """Zero-state position responses to inputs that are non-zero only on short windows.
+
+        Input ``i`` equals ``u[i, j]`` (derivative ``du[i, j]``) at sample ``starts[i] + j``,
+        ``0 <= j < W``, and 0 elsewhere; the state starts at 0. The result equals
+        ``positions(0, U, dU).T`` for the dense inputs ``U`` (T = ``n``), at a cost of
+        ``O(N W)`` filtering plus ``O(N n)`` copying.
+
+        Parameters
+        ----------
+        starts : ndarray of int, shape (N,)
+            First sample of each window, ``0 <= starts[i] <= n - W``.
+        u, du : ndarray, shape (N, W)
+            Input samples on the windows and their time derivatives (per second).
+        n : int
+            Number of samples of the responses (``n >= W + 2``).
+
+        Returns
+        -------
+        ndarray, shape (N, n)
+            Positions ``y_k`` of every response (a view with unit column stride).
+
+        Notes
+        -----
+        On the window the Cayley--Hamilton recurrence of :meth:`simulate`,
+        ``y_{k+2} = tr y_{k+1} - det y_k + e_k``, is an IIR filter whose input ``e`` is a 3-tap
+        FIR of ``(u, du)``, so one ``lfilter`` with both numerator and denominator gives the
+        response past the window (a window at sample 0 also gets the exact start ``y_0 = 0``,
+        ``y_1 = v_0``). After that the input is 0 and the response is the free solution
+        ``y_{k0+m} = y_{k0+1} p_{m-1} - det y_{k0} p_{m-2}`` (``p`` the impulse response of
+        ``1 / (1 - tr q^-1 + det q^-2)``): its value pairs at the starts of blocks of 16 samples
+        come from that formula, and the samples inside all blocks from one matrix product
+        ``(pairs) @ (2, 16)``.
+        """
+        starts = np.asarray(starts, dtype=np.intp)
+        n_in, width = u.shape
+        block = _TAIL_BLOCK
+        span = width + block + 1                 # filtered head: window + 2 + up to a block
+        n_blocks = -(-(n + block + 1) // block)  # row length n_blocks * block >= starts + span
+        tr, det = self._char
+        den = [1.0, -tr, det]
+        tu, tdu = self._taps0
+        cubic = self.hold == "cubic"
+        # e_j = sum_l tu_l u_{j-l} + tdu_l du_{j-l} (causal taps: tu reversed), each row zero
+        # padded past its window, so one 1-D convolution of the flattened rows does all rows
+        padded = np.zeros((n_in, span))
+        padded[:, :width] = u
+        e = np.convolve(padded.reshape(-1), tu[::-1])[:padded.size]
+        if cubic:
+            padded[:, :width] = du
+            e += np.convolve(padded.reshape(-1), tdu[::-1])[:padded.size]
+        e = e.reshape(n_in, span)
+        first = np.flatnonzero(starts == 0)
+        if first.size:                           # a window at sample 0: e_0 = 0, e_1 = v_0
+            a, b = u[first], du[first]
+            v0 = self.g0[0] * a[:, 0] + self.g1[0] * a[:, 1]
+            if cubic:
+                v0 += self.h0[0] * b[:, 0] + self.h1[0] * b[:, 1]
+            e[first, 0] = 0.0
+            e[first, 1] = v0
+        y = lfilter([1.0], den, e, axis=-1)      # y[i, j] = y_{starts_i + j}
+        # p: impulse response of 1 / (1 - tr q^-1 + det q^-2); with p_{-1} = 0, p_{-2} = -1/det
+        # a free solution is y_{k0+m} = y_{k0+1} p_{m-1} - det y_{k0} p_{m-2}, m >= 0
+        impulse = np.zeros(n_blocks * block + 2)
+        impulse[2] = 1.0
+        p = lfilter([1.0], den, impulse)         # p[m + 2] = p_m, p[0] = p[1] = 0
+        # pairs (y_{bB-1}, y_{bB-2}) at every block start b >= b0 of the free region:
+        # y_{k0+1} [p_m, p_{m-1}] - det y_{k0} [p_{m-1}, p_{m-2}], m = (b - b0) B (0 for b < b0),
+        # as one product in each row's own block frame, then shifted by b0 with a gather
+        b0 = (starts + (width + 1 + block)) // block
+        local = b0 * block - 2 - starts          # y_{k0} = y[i, local], k0 = b0 B - 2
+        rows = np.arange(n_in)
+        coef = np.stack([y[rows, local + 1], y[rows, local]], axis=-1)           # (N, 2)
+        m = np.arange(n_blocks) * block + 2                                       # p_m index
+        table = np.empty((2, n_blocks + 1, 2))   # [y_{k0+1}, y_{k0}] -> block-start pairs
+        table[0, 1:, 0], table[0, 1:, 1] = p[m], p[m - 1]
+        table[1, 1:, 0], table[1, 1:, 1] = -det * p[m - 1], -det * p[m - 2]
+        table[1, 1, 1] = 1.0                     # m = 0: -det p_{-2} = 1 (y_{k0} itself)
+        table[:, 0] = 0.0                        # lag "-1": blocks before b0 stay zero
+        local_pairs = (coef @ table.reshape(2, -1)).reshape(n_in, n_blocks + 1, 2)
+        lags = np.maximum(np.arange(n_blocks) - b0[:, None], -1)
+        lags += (rows * (n_blocks + 1) + 1)[:, None]
+        pairs = local_pairs.reshape(-1).view(np.complex128)   # one 16-byte item per pair
+        pair = pairs[lags.reshape(-1)].view(np.float64).reshape(-1, 2)         # (N nb, 2)
+        # inside block b: y_{bB+j} = y_{bB-1} p_{j+1} - det y_{bB-2} p_j, one product for all
+        shape = np.stack([p[3:block + 3], -det * p[2:block + 2]])            # (2, B)
+        buf = (pair @ shape).reshape(n_in, n_blocks * block)
+        heads = np.ndarray((buf.size - span + 1, span), buffer=buf, strides=(8, 8))  # windows
+        heads[starts + rows * (n_blocks * block)] = y    # exact filtered heads, row by row
+        return buf[:, :n]
+
+    def unit_responses(self, n: int) -> np.ndarray:
+        """Positions (n, 3) of the responses to ``y_0 = 1``, to ``z_0 = 1`` and to ``u = 1``.
+
+        Columns: free response from ``x_0 = [1, 0]``, from ``x_0 = [0, 1]``, and the zero-state
+        response to a unit constant input (``du = 0``); equal to :meth:`positions` with those
+        inputs, from one filter call.
+        """
+        tr, det = self._char
+        tu, _ = self._taps0
+        out = np.empty((3, n))
+        out[:, 0] = (1.0, 0.0, 0.0)
+        if n == 1:
+            return out.T
+        out[:, 1] = (self.Ad[0, 0], self.Ad[0, 1], self.g0[0] + self.g1[0])
+        if n > 2:
+            e = np.zeros((3, n - 2))
+            e[2] = tu.sum()
+            zi = np.stack([tr * out[:, 1] - det * out[:, 0], -det * out[:, 1]], axis=-1)
+            out[:, 2:] = lfilter([1.0], [1.0, -tr, det], e, axis=-1, zi=zi)[0]
+        return out.T
 
     def state_transition_powers(self, n: int) -> np.ndarray:
         """``Ad^k`` for ``k = 0 .. n-1``, shape (n, 2, 2) (free response to unit initial states)."""

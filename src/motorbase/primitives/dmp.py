@@ -40,14 +40,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..core.basis import WIDTH_RULES, GaussianBasis
+from ..core.basis import WIDTH_RULES, GaussianBasis, widths_from_centers
 from ..core.lti import HOLDS
 from ..core.phase import ExponentialPhase
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
 from ._base import SpringDamperPrimitive, as_positive, as_vector
-from ._fitting import cached_design, clear_caches, ridge_factor, solve_factored
+from ._fitting import (cached_design, clear_caches, position_design, ridge_factor, solve_factored,
+                       start_velocity)
 
 __all__ = ["DMP", "DMPRunner", "SCALINGS", "FIT_METHODS", "PRESETS", "clear_caches"]
 
@@ -154,7 +155,8 @@ class DMP(SpringDamperPrimitive):
         """Kernels over the phase, centres equally spaced in time."""
         alpha_x = self.phase_system.alpha_x
         centers = np.exp(-alpha_x * np.linspace(0.0, 1.0, self.n_basis))
-        return GaussianBasis.from_centers(centers, self.width_rule)
+        # distinct, finite centres by construction; widths_from_centers checks the spacing
+        return GaussianBasis._trusted(centers, widths_from_centers(centers, self.width_rule))
 
 
 
@@ -245,8 +247,10 @@ class DMP(SpringDamperPrimitive):
         """
         if not isinstance(traj, Trajectory):
             raise TrajectoryError(f"fit expects a Trajectory, got {type(traj).__name__}")
-        if traj.dt is None:
+        dt = traj.dt
+        if dt is None:
             traj = traj.resample(float(np.median(np.diff(traj.t))))
+            dt = traj.dt
         if traj.n_steps <= self.n_basis:
             raise TrajectoryError(
                 f"the demonstration has {traj.n_steps} samples but n_basis = {self.n_basis}; "
@@ -254,13 +258,14 @@ class DMP(SpringDamperPrimitive):
             )
         t = traj.t - traj.t[0]
         tau = traj.duration
-        dt = float(traj.dt)
+        dt = float(dt)
         y = traj.y
-        y0, yd0, goal = y[0].copy(), traj.yd[0].copy(), y[-1].copy()
-        self.amplitude_ = np.ptp(y, axis=0)
-        self.amplitude_[self.amplitude_ <= 0] = 1.0
+        y0, yd0, goal = y[0].copy(), start_velocity(traj), y[-1].copy()
+        columns = y.T.copy()              # (D, T): reductions along rows are ~3x faster
+        ptp = columns.max(axis=1) - columns.min(axis=1)
+        self.amplitude_ = np.where(ptp > 0, ptp, 1.0)
         scale = self._scale(y0, goal)
-        span = np.maximum(np.ptp(y, axis=0), 1e-300)
+        span = np.maximum(ptp, 1e-300)
         small = np.abs(scale) <= _TINY_SCALE * np.maximum(span, np.abs(y0))
         if self.scaling == "goal-start" and np.any(small):
             d = int(np.argmax(small))
@@ -283,34 +288,30 @@ class DMP(SpringDamperPrimitive):
         return solve_factored(design, factor, target)
 
     def _position_design(self, t: np.ndarray, tau: float, dt: float):
-        """Exact discrete position responses ``R`` (T, N) to each basis input, and R's ridge factor.
+        """Exact discrete position responses ``R`` (T, N) to each basis input, R's ridge factor
+        and the free-response bases ``F`` (T, 3 or 4): responses to a unit ``y0``, a unit
+        ``z0``, a unit constant input (and, for Pastor's scaling, the input ``x``).
 
-        Memoised per time grid and hyper-parameters (a few entries), so fitting many
-        demonstrations recorded on one grid reuses it; ``clear_caches()`` empties it.
+        The basis inputs are evaluated on windows around their centres
+        (:meth:`GaussianBasis.windowed_normalized_with_slope`) and filtered there only
+        (:meth:`SpringDamperDiscretization.windowed_positions`) when that saves work; the
+        result equals the dense evaluation to rounding. Memoised per time grid and
+        hyper-parameters (a few entries), so fitting many demonstrations recorded on one
+        grid reuses it; ``clear_caches()`` empties it.
         """
         key = (type(self).__name__, self.n_basis, self.x_end, self.width_rule, self.alpha_z,
-               self.beta, self.hold, self.ridge, t.shape[0], float(t[-1]), float(tau), float(dt))
+               self.beta, self.hold, self.ridge, self.scaling, t.shape[0], float(t[-1]),
+               float(tau), float(dt))
 
-        def build():
-            disc = self.discretization(tau, dt)
-            _, _, big_phi, big_phi_dt = self._regressors(t, tau)
-            responses = disc.positions(np.zeros((2, self.n_basis)), big_phi, big_phi_dt)
-            return responses, ridge_factor(responses, self.ridge)
-
-        return cached_design(key, build, t.shape[0] * self.n_basis)
+        return cached_design(key, lambda: position_design(self, t, tau, dt),
+                             t.shape[0] * self.n_basis)
 
     def _fit_positions(self, t, tau, dt, y, y0, yd0, goal) -> np.ndarray:
-        disc = self.discretization(tau, dt)
         k = self.alpha_z * self.beta
+        responses, factor, bases = self._position_design(t, tau, dt)
         # free response: start state plus attractor input (and Pastor's phase term)
-        u0 = np.broadcast_to(k * goal, y.shape).copy()
-        du0 = np.zeros_like(y)
-        if self.scaling == "pastor":
-            x, xd, _, _ = self._regressors(t, tau)
-            u0 -= k * (goal - y0) * x[:, None]
-            du0 -= k * (goal - y0) * xd[:, None]
-        free = disc.positions(np.stack([y0, tau * yd0]), u0, du0)
-        responses, factor = self._position_design(t, tau, dt)
+        rows = [y0, tau * yd0, k * goal] + ([-k * (goal - y0)] if self.scaling == "pastor" else [])
+        free = bases @ np.stack(rows)
         return solve_factored(responses, factor, y - free)
 
     def _fit_forcing(self, traj: Trajectory, t, tau, y0, goal) -> np.ndarray:
