@@ -148,6 +148,22 @@ class SpringDamperPrimitive(Primitive):
         """Exact discrete transformation system for ``tau`` and step ``dt`` (memoised)."""
         return discretize(self.alpha_z, self.beta, tau, dt, self.hold)
 
+    def _defaults(self, y0, yd0, goal, tau, dt):
+        """Checked run arguments ``(y0, yd0, goal, tau, dt)``, each defaulting to the learned one.
+
+        The default start velocity is the demonstration's, temporally scaled
+        (``yd0_ tau_ / tau``: ``z0 = tau yd0`` is kept), so ``tau = k tau_`` is a pure
+        temporal scaling of the demonstration.
+        """
+        self._check_fitted()
+        n = self.n_dims_
+        y0 = self.y0_ if y0 is None else as_vector(y0, n, "y0")
+        goal = self.goal_ if goal is None else as_vector(goal, n, "goal")
+        tau = self.tau_ if tau is None else as_positive(tau, "tau")
+        yd0 = self.yd0_ * (self.tau_ / tau) if yd0 is None else as_vector(yd0, n, "yd0")
+        dt = self.dt_ if dt is None else as_positive(dt, "dt")
+        return y0, yd0, goal, tau, dt
+
 
 def load_primitive(path: str | Path) -> Primitive:
     """Load any saved primitive, whatever its class."""

@@ -142,15 +142,10 @@ class _PeriodicPrimitive(SpringDamperPrimitive):
         return np.ascontiguousarray(self._solve(design, target))
 
     # --------------------------------------------------------------- execution
-    def _defaults(self, y0, yd0, goal, tau, amplitude, dt):
-        self._check_fitted()
+    def _periodic_defaults(self, y0, yd0, goal, tau, amplitude, dt):
+        y0, yd0, goal, tau, dt = self._defaults(y0, yd0, goal, tau, dt)
         n = self.n_dims_
-        y0 = self.y0_ if y0 is None else as_vector(y0, n, "y0")
-        goal = self.goal_ if goal is None else as_vector(goal, n, "goal")
-        tau = self.tau_ if tau is None else as_positive(tau, "tau")
-        yd0 = self.yd0_ * (self.tau_ / tau) if yd0 is None else as_vector(yd0, n, "yd0")
         amp = np.ones(n) if amplitude is None else as_vector(amplitude, n, "amplitude")
-        dt = self.dt_ if dt is None else as_positive(dt, "dt")
         return y0, yd0, goal, tau, amp, dt
 
     def _n_steps(self, tau: float, dt: float, duration: float | None) -> int:
@@ -160,7 +155,7 @@ class _PeriodicPrimitive(SpringDamperPrimitive):
 
     def _execute(self, y0, yd0, goal, tau, amplitude, dt, duration, coupling,
                  start: Start | None) -> Trajectory:
-        y0, yd0, goal, tau, amp, dt = self._defaults(y0, yd0, goal, tau, amplitude, dt)
+        y0, yd0, goal, tau, amp, dt = self._periodic_defaults(y0, yd0, goal, tau, amplitude, dt)
         if start is None:
             start = tuple(self._choose_starts(y0[None], yd0[None])[0])
         n = self._n_steps(tau, dt, duration)
@@ -184,7 +179,7 @@ class _PeriodicPrimitive(SpringDamperPrimitive):
                dt: float | None = None, yd0: ArrayLike | None = None, tau: float | None = None,
                amplitude: ArrayLike | None = None, start: Start | None = None) -> PeriodicRunner:
         """A :class:`PeriodicRunner` (defaults: the demonstration's start, centre, tau, r = 1)."""
-        y0, yd0, goal, tau, amp, dt = self._defaults(y0, yd0, goal, tau, amplitude, dt)
+        y0, yd0, goal, tau, amp, dt = self._periodic_defaults(y0, yd0, goal, tau, amplitude, dt)
         if start is None:
             start = tuple(self._choose_starts(y0[None], yd0[None])[0])
         return PeriodicRunner(self, y0, yd0, goal, amp, tau, dt, start)
@@ -250,7 +245,7 @@ class _PeriodicPrimitive(SpringDamperPrimitive):
         unit circle (the first and last sample coincide). The periodic initial state solves
         ``(I - Ad^n) x_0 = x_n(from rest)``, so the orbit closes to rounding.
         """
-        _, _, goal, tau, amp, _ = self._defaults(None, None, goal, tau, amplitude, None)
+        _, _, goal, tau, amp, _ = self._periodic_defaults(None, None, goal, tau, amplitude, None)
         n = int(round(2 * math.pi * tau / self.dt_)) if n_samples is None else int(n_samples)
         if n < 8:
             raise ParameterError(f"n_samples must be >= 8, got {n}")

@@ -46,7 +46,7 @@ from ..core.phase import ExponentialPhase
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
-from ._base import SpringDamperPrimitive, as_positive, as_vector
+from ._base import SpringDamperPrimitive, as_positive
 from ._fitting import (cached_design, clear_caches, position_design, ridge_factor, solve_factored,
                        start_velocity)
 
@@ -328,17 +328,6 @@ class DMP(SpringDamperPrimitive):
         return num / (den + 1e-12 * den.max())
 
     # -------------------------------------------------------------- execution
-    def _defaults(self, y0, yd0, goal, tau, dt):
-        self._check_fitted()
-        n = self.n_dims_
-        y0 = self.y0_ if y0 is None else as_vector(y0, n, "y0")
-        goal = self.goal_ if goal is None else as_vector(goal, n, "goal")
-        tau = self.tau_ if tau is None else as_positive(tau, "tau")
-        # default start velocity: the demonstration's, temporally scaled (z0 = tau yd0 kept)
-        yd0 = self.yd0_ * (self.tau_ / tau) if yd0 is None else as_vector(yd0, n, "yd0")
-        dt = self.dt_ if dt is None else as_positive(dt, "dt")
-        return y0, yd0, goal, tau, dt
-
     def _n_steps(self, tau: float, dt: float, duration: float | None) -> int:
         duration = tau if duration is None else as_positive(duration, "duration")
         return int(np.floor(duration / dt + 1e-9)) + 1

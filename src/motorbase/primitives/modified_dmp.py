@@ -48,7 +48,7 @@ from ..core.phase import LinearPhase, SigmoidGate
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
-from ._base import SpringDamperPrimitive, as_positive, as_vector
+from ._base import SpringDamperPrimitive, as_positive
 from ._moving_target import (
     ExponentialTarget,
     LinearTarget,
@@ -326,16 +326,6 @@ class ModifiedDMP(SpringDamperPrimitive):
                     "'goal-start' forcing scale vanishes; use scaling='none' or 'amplitude'")
 
     # -------------------------------------------------------------------- execution
-    def _defaults(self, y0, yd0, goal, tau, dt):
-        self._check_fitted()
-        n = self.n_dims_
-        tau = self.tau_ if tau is None else as_positive(tau, "tau")
-        y0 = self.y0_ if y0 is None else as_vector(y0, n, "y0")
-        yd0 = self.yd0_ * (self.tau_ / tau) if yd0 is None else as_vector(yd0, n, "yd0")
-        goal = self.goal_ if goal is None else as_vector(goal, n, "goal")
-        dt = self.dt_ if dt is None else as_positive(dt, "dt")
-        return y0, yd0, goal, tau, dt
-
     @staticmethod
     def _n_steps(tau: float, dt: float, duration: float | None) -> int:
         duration = tau if duration is None else as_positive(duration, "duration")
