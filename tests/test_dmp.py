@@ -319,9 +319,11 @@ def test_leading_zero_gram_equals_full_product():
 
 
 def test_start_velocity_matches_gradient_on_uneven_grid():
-    from motorbase.primitives._fitting import start_velocity
-
     rng = np.random.default_rng(2)
     t = np.cumsum(rng.uniform(0.9e-3, 1.1e-3, 60))
-    traj = Trajectory(t, rng.normal(size=(60, 2)))
-    np.testing.assert_array_equal(start_velocity(traj), traj.yd[0])
+    y = rng.normal(size=(60, 2))
+    # a fresh trajectory each time: start_velocity must not see a computed yd
+    np.testing.assert_array_equal(Trajectory(t, y).start_velocity(), Trajectory(t, y).yd[0])
+    uniform = np.arange(60) * 1e-3
+    np.testing.assert_array_equal(Trajectory(uniform, y).start_velocity(),
+                                  Trajectory(uniform, y).yd[0])

@@ -217,3 +217,19 @@ def test_bad_input(three):
         index.state([1.0, 2.0, 3.0])
     res = find_partial_paths(index.tree, index.graphs, s, s)      # tree + graphs form
     assert len(res.partial_paths) == 1 and len(res.partial_paths[0]) == 1
+
+
+def test_corridor_submatrix_equals_scipy_fancy_indexing():
+    import scipy.sparse as sp
+
+    from motorbase.database.search import _submatrix
+
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        n = int(rng.integers(1, 120))
+        m = sp.random(n, n, density=rng.uniform(0.0, 0.3), format="csr",
+                      random_state=int(rng.integers(1 << 30)))
+        keep = np.flatnonzero(rng.random(n) < 0.5)
+        got, want = _submatrix(m, keep), m[keep][:, keep]
+        assert got.shape == want.shape == (keep.size, keep.size)
+        np.testing.assert_array_equal(got.toarray(), want.toarray())

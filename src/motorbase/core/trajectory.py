@@ -164,6 +164,26 @@ class Trajectory:
             object.__setattr__(self, "_yd", self._derivative(self._y))
         return self._yd
 
+    def start_velocity(self) -> np.ndarray:
+        """``yd[0]``, shape (D,) (a copy), without differentiating the whole trajectory.
+
+        When velocities were not given, ``yd`` is ``numpy.gradient(y, t, edge_order=2)``,
+        whose first row is the one-sided second-order formula on the first three samples
+        (uniform or non-uniform branch, chosen as numpy does); it is evaluated here with the
+        same coefficients, so the value is the same at the cost of three rows instead of T.
+        """
+        if self._yd is not None or self.n_steps < 3:   # given (or 2-sample) velocities
+            return self.yd[0].copy()
+        y, steps = self._y, np.diff(self._t)
+        if (steps == steps[0]).all():                    # numpy.gradient's uniform branch
+            a, b, c = -1.5 / steps[0], 2.0 / steps[0], -0.5 / steps[0]
+        else:
+            dx1, dx2 = steps[0], steps[1]
+            a = -(2.0 * dx1 + dx2) / (dx1 * (dx1 + dx2))
+            b = (dx1 + dx2) / (dx1 * dx2)
+            c = -dx1 / (dx2 * (dx1 + dx2))
+        return a * y[0] + b * y[1] + c * y[2]
+
     @property
     def ydd(self) -> np.ndarray:
         """Accelerations, shape (T, D), units of y per second squared (read-only; computed on

@@ -8,7 +8,6 @@
   zeros), their ridge factor and the free-response bases.
 * A small LRU cache of fit designs, so fitting many demonstrations recorded on the same grid
   builds the design once. :func:`clear_caches` empties it (and the discretisation cache).
-* :func:`start_velocity` -- ``traj.yd[0]`` without differentiating the whole demonstration.
 """
 
 from __future__ import annotations
@@ -20,10 +19,9 @@ import numpy as np
 from scipy.linalg.lapack import dpotrf, dpotrs
 
 from ..core.lti import discretize
-from ..core.trajectory import Trajectory
 
 __all__ = ["ridge_factor", "solve_factored", "cached_design", "clear_caches", "leading_zero_gram",
-           "position_design", "start_velocity"]
+           "position_design"]
 
 _DESIGN_CACHE: "OrderedDict[tuple, tuple]" = OrderedDict()
 _DESIGN_CACHE_ENTRIES = 8
@@ -132,26 +130,3 @@ def position_design(dmp: Any, t: np.ndarray, tau: float, dt: float):
         phase_response = disc.positions(np.zeros(2), x, phase.rate(x, tau))
         bases = np.column_stack([bases, phase_response])
     return responses, ridge_factor(responses, dmp.ridge, gram), bases
-
-
-def start_velocity(traj: Trajectory) -> np.ndarray:
-    """``traj.yd[0]``, without differentiating the whole demonstration when ``yd`` is unset.
-
-    ``Trajectory.yd`` is ``numpy.gradient(y, t, edge_order=2)``; its first row is the
-    one-sided second-order formula on the first three samples (uniform or non-uniform
-    branch, chosen as numpy does), evaluated here with the same coefficients, so the value is
-    the same, at the cost of three rows instead of T. Reads ``Trajectory._yd`` to know
-    whether velocities were given (a public ``Trajectory.velocity_at(i)`` would be cleaner).
-    """
-    if traj._yd is not None or traj.n_steps < 3:   # given (or 2-sample) velocities: use them
-        return traj.yd[0].copy()
-    y = traj.y
-    steps = np.diff(traj.t)
-    if (steps == steps[0]).all():                  # numpy.gradient's uniform-spacing branch
-        a, b, c = -1.5 / steps[0], 2.0 / steps[0], -0.5 / steps[0]
-    else:
-        dx1, dx2 = steps[0], steps[1]
-        a = -(2.0 * dx1 + dx2) / (dx1 * (dx1 + dx2))
-        b = (dx1 + dx2) / (dx1 * dx2)
-        c = -dx1 / (dx2 * (dx1 + dx2))
-    return a * y[0] + b * y[1] + c * y[2]

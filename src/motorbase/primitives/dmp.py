@@ -47,8 +47,7 @@ from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
 from ._base import SpringDamperPrimitive, as_positive
-from ._fitting import (cached_design, clear_caches, position_design, ridge_factor, solve_factored,
-                       start_velocity)
+from ._fitting import cached_design, clear_caches, position_design, ridge_factor, solve_factored
 
 __all__ = ["DMP", "DMPRunner", "SCALINGS", "FIT_METHODS", "PRESETS", "clear_caches"]
 
@@ -260,7 +259,7 @@ class DMP(SpringDamperPrimitive):
         tau = traj.duration
         dt = float(dt)
         y = traj.y
-        y0, yd0, goal = y[0].copy(), start_velocity(traj), y[-1].copy()
+        y0, yd0, goal = y[0].copy(), traj.start_velocity(), y[-1].copy()
         columns = y.T.copy()              # (D, T): reductions along rows are ~3x faster
         ptp = columns.max(axis=1) - columns.min(axis=1)
         self.amplitude_ = np.where(ptp > 0, ptp, 1.0)
