@@ -90,7 +90,9 @@ def test_lasa_small_metrics(lasa_small):
 def test_lasa_small_files(lasa_small):
     out, result, calls = lasa_small
     folder = out / "lasa"
-    assert json.loads((folder / "metrics.json").read_text()) == to_jsonable(result.metrics)
+    written = json.loads((folder / "metrics.json").read_text())
+    assert written.pop("targets") == [o.to_dict() for o in result.targets]
+    assert written == to_jsonable(result.metrics)
     run_info = json.loads((folder / "run.json").read_text())
     assert run_info["small"] is True and run_info["config"]["shapes"] == ["Angle", "Sine", "Snake"]
     assert set(result.figures) == {"reproduction", "errors", "generalization"}

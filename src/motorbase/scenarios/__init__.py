@@ -8,6 +8,9 @@ in :mod:`motorbase.scenarios._base`. ``motorbase run NAME`` runs one, ``motorbas
 from ._base import (
                     ProgressCallback,
                     ScenarioResult,
+                    Target,
+                    TargetOutcome,
+                    evaluate_targets,
                     get_scenario,
                     merge_config,
                     run_scenario,
@@ -25,5 +28,5 @@ SCENARIOS: dict[str, str] = {
     "handover": "motorbase.scenarios.handover",
 }
 
-__all__ = ["SCENARIOS", "ScenarioResult", "ProgressCallback", "run_scenario", "get_scenario",
+__all__ = ["SCENARIOS", "ScenarioResult", "Target", "TargetOutcome", "evaluate_targets", "ProgressCallback", "run_scenario", "get_scenario",
            "scenario_names", "scenario_title", "merge_config", "to_jsonable"]

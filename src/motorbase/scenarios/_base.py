@@ -7,7 +7,10 @@ A scenario is a module with
 * ``run(config: dict | None, out_dir: Path) -> ScenarioResult`` -- it may also accept a
   keyword ``progress`` (a :data:`ProgressCallback`), which the CLI then drives a progress
   bar with,
-* optionally ``TITLE: str`` (one line for listings and the report).
+* optionally ``TITLE: str`` (one line for listings and the report),
+* optionally ``TARGETS: list[Target]`` -- what the scenario must reach (metric, comparison,
+  threshold, source). :func:`run_scenario` evaluates them against the metrics and writes them
+  into ``metrics.json`` under ``"targets"`` with the measured value and ``passed``.
 
 :func:`run_scenario` resolves a name in :data:`motorbase.scenarios.SCENARIOS`, runs it in
 ``OUT/NAME`` and writes ``OUT/NAME/metrics.json`` (the metrics) and ``OUT/NAME/run.json``
@@ -31,11 +34,107 @@ import numpy as np
 from ..core.serialization import write_json_atomic
 from ..errors import ParameterError
 
-__all__ = ["ScenarioResult", "ProgressCallback", "merge_config", "to_jsonable",
-           "get_scenario", "scenario_names", "scenario_title", "run_scenario"]
+__all__ = ["ScenarioResult", "ProgressCallback", "Target", "TargetOutcome", "evaluate_targets",
+           "merge_config", "to_jsonable", "get_scenario", "scenario_names", "scenario_title",
+           "run_scenario"]
 
 ProgressCallback = Callable[[int, int, str], None]
 """``progress(done, total, what)``: ``done`` of ``total`` steps finished, now doing ``what``."""
+
+
+_COMPARISONS: dict[str, Callable[[float, float], bool]] = {
+    "<=": lambda v, t: v <= t,
+    "<": lambda v, t: v < t,
+    ">=": lambda v, t: v >= t,
+    ">": lambda v, t: v > t,
+    "==": lambda v, t: v == t,
+}
+
+
+@dataclass(frozen=True)
+class Target:
+    """One thing a scenario must reach: ``metrics[metric] <comparison> threshold``.
+
+    Parameters
+    ----------
+    metric : str
+        Key of the scenario's metrics (a dotted path ``"a.b"`` reads nested dicts).
+    comparison : {"<=", "<", ">=", ">", "=="}
+        How the measured value is compared with ``threshold``.
+    threshold : float
+        The bound, in the metric's unit (the unit is in the metric's name).
+    source : str
+        Where the bound comes from: a paper by author, year and figure or table
+        ("Ijspeert et al. 2013, Fig. 4"), or the issue that set it ("issue 11").
+    description : str, optional
+        One line a reader of the report understands without the source.
+    small : bool, default True
+        Whether the target also applies to a ``--small`` run (set False for targets that
+        only hold at full size, e.g. a count of 30 shapes).
+    """
+
+    metric: str
+    comparison: str
+    threshold: float
+    source: str
+    description: str = ""
+    small: bool = True
+
+    def __post_init__(self) -> None:
+        if self.comparison not in _COMPARISONS:
+            raise ParameterError(f"target {self.metric!r}: comparison must be one of "
+                                 f"{sorted(_COMPARISONS)}, got {self.comparison!r}")
+
+
+@dataclass(frozen=True)
+class TargetOutcome:
+    """A :class:`Target` with its measured ``value`` (``None`` when missing / not finite)."""
+
+    target: Target
+    value: float | None
+    passed: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"metric": self.target.metric, "comparison": self.target.comparison,
+                "threshold": self.target.threshold, "source": self.target.source,
+                "description": self.target.description, "value": self.value,
+                "passed": self.passed}
+
+
+def _lookup(metrics: Mapping[str, Any], key: str) -> Any:
+    if key in metrics:
+        return metrics[key]
+    node: Any = metrics
+    for part in key.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def evaluate_targets(targets: list[Target] | tuple[Target, ...], metrics: Mapping[str, Any],
+                     small: bool = False) -> list[TargetOutcome]:
+    """Compare each target with the measured metrics.
+
+    A metric that is missing, not a number, or not finite fails its target (value ``None``).
+    With ``small=True`` targets marked ``small=False`` are left out.
+    """
+    outcomes = []
+    for target in targets:
+        if small and not target.small:
+            continue
+        raw = _lookup(metrics, target.metric)
+        value: float | None
+        try:
+            value = float(raw)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            value = None
+        if value is not None and not math.isfinite(value):
+            value = None
+        passed = value is not None and bool(_COMPARISONS[target.comparison](value,
+                                                                          target.threshold))
+        outcomes.append(TargetOutcome(target, value, passed))
+    return outcomes
 
 
 @dataclass(frozen=True)
@@ -59,6 +158,12 @@ class ScenarioResult:
     figures: dict[str, Path] = field(default_factory=dict)
     name: str = ""
     wall_time_s: float | None = None
+    targets: tuple[TargetOutcome, ...] = ()
+
+    @property
+    def passed(self) -> bool:
+        """True when every evaluated target passed (and vacuously when there are none)."""
+        return all(o.passed for o in self.targets)
 
 
 def merge_config(default: Mapping[str, Any], override: Mapping[str, Any] | None,
@@ -192,8 +297,12 @@ def run_scenario(name: str, out_root: str | Path, config: Mapping[str, Any] | No
     if not isinstance(result, ScenarioResult):
         raise ParameterError(f"scenario {name!r} returned {type(result).__name__}, "
                              "not a ScenarioResult")
-    result = replace(result, name=name, wall_time_s=wall)
-    write_json_atomic(out_dir / "metrics.json", to_jsonable(result.metrics))
+    outcomes = tuple(evaluate_targets(list(getattr(module, "TARGETS", ())), result.metrics,
+                                      small=small))
+    result = replace(result, name=name, wall_time_s=wall, targets=outcomes)
+    metrics_out = dict(result.metrics)
+    metrics_out["targets"] = [o.to_dict() for o in outcomes]
+    write_json_atomic(out_dir / "metrics.json", to_jsonable(metrics_out))
     write_json_atomic(out_dir / "run.json", to_jsonable({
         "scenario": name, "small": small, "config": resolved, "wall_time_s": wall,
         "motorbase_version": __version__,
