@@ -8,11 +8,34 @@ import numpy as np
 import pytest
 from hypothesis import settings
 
-# CI runs the property tests on a fixed set of examples (reproducible runs); locally they
-# explore new random examples every time.
+# Property tests (hypothesis). The default profile "ci" -- used by CI *and* by the README's
+# plain ``python -m pytest`` -- runs a fixed set of examples per test (derandomised), so a
+# user's run checks exactly what CI checked. CI then runs a bounded random batch
+# (``.ci/run``: ``pytest -m property --hypothesis-profile=random --hypothesis-seed=SEED``)
+# and prints the seed, so a property that claims more than holds is caught and replayable.
+# Pick another profile with MOTORBASE_HYPOTHESIS_PROFILE or --hypothesis-profile.
 settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
-if os.environ.get("CI"):
-    settings.load_profile("ci")
+settings.register_profile("random", derandomize=False, deadline=None, print_blob=True,
+                          database=None)
+settings.load_profile(os.environ.get("MOTORBASE_HYPOTHESIS_PROFILE", "ci"))
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "property: a hypothesis property test (marked "
+                                       "automatically; select with -m property)")
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if getattr(getattr(item, "obj", None), "is_hypothesis_test", False):
+            item.add_marker(pytest.mark.property)
+
+
+def pytest_report_header(config):
+    seed = config.getoption("hypothesis_seed", default=None)
+    return (f"hypothesis profile: {settings.get_current_profile_name()}"
+            + (f"; seed {seed} (rerun: python -m pytest -m property "
+               f"--hypothesis-profile=random --hypothesis-seed={seed})" if seed else ""))
 
 from motorbase import Trajectory
 

@@ -88,7 +88,7 @@ def test_fit_passes_hyper_parameters(tmp_path, planar_demo):
 
 
 @pytest.mark.parametrize("content, expected", [
-    ("t,y0\n0,1\n0.1,x\n", "non-numeric CSV value"),
+    ("t,y0\n0,1\n0.1,x\n", "line 3, column 'y0': 'x' is not a number"),
     ("t,y0\n0,1\n0,2\n", "strictly increasing"),
     ("", "no data rows"),
 ])
@@ -151,7 +151,7 @@ def test_run_errors(tmp_path):
     res = invoke("run", "lasa", "--out", tmp_path, "--config", "{bad json")
     assert res.exit_code == 2 and "--config is not valid JSON" in res.stderr
     res = invoke("run", "lasa", "--out", tmp_path, "--config", tmp_path / "missing.json")
-    assert res.exit_code == 2 and "cannot read file" in res.stderr
+    assert res.exit_code == 2 and "neither a JSON object nor an existing file" in res.stderr
 
 
 def test_scenarios_lists_registry():
@@ -188,7 +188,7 @@ def test_demo_runs_every_scenario_and_keeps_going_after_a_failure(tmp_path, monk
     out = tmp_path / "out"
     res = invoke("demo", "--small", "--out", out)
     assert res.exit_code == 2
-    assert json.loads((out / "fine" / "metrics.json").read_text()) == {"value_m": 2.0}
+    assert json.loads((out / "fine" / "metrics.json").read_text()) == {"value_m": 2.0, "targets": []}
     report = (out / "report.html").read_text()
     assert "the data went missing" in report and "value_m" in report
     assert "report:" in res.stdout and "1 scenario(s) failed" in res.stderr
@@ -206,6 +206,7 @@ def test_demo_small_writes_report(tmp_path):
 
 
 def test_bench_without_checkout_says_how(monkeypatch):
+    monkeypatch.setattr(cli, "_missing_bench_modules", lambda: [])
     monkeypatch.setattr(cli, "_find_benchmark", lambda: None)
     res = invoke("bench")
     assert res.exit_code == 2
@@ -219,6 +220,7 @@ def test_bench_runs_script_and_passes_arguments(tmp_path, monkeypatch):
                       "args = ' '.join(sys.argv[1:])\n"
                       "pathlib.Path(sys.argv[0]).with_name('args.txt').write_text(args)\n"
                       "sys.exit(3)\n")
+    monkeypatch.setattr(cli, "_missing_bench_modules", lambda: [])
     monkeypatch.setattr(cli, "_find_benchmark", lambda: script)
     res = invoke("bench", "--quick", "--no-results")
     assert res.exit_code == 3

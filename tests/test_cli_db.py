@@ -226,7 +226,8 @@ def test_unknown_index_and_bad_queries(built, tmp_path):
                         "-o", tmp_path / "x.txt"), ".csv or .npz")
     assert_error(invoke("db", "generalize", "--db", db, "--query", "1,2", "-o", out),
                  "carry a task query")
-    assert_error(invoke("db", "build", "--db", db, "--split", "nope"), "split must be one of")
+    assert_error(invoke("db", "build", "--db", db, "--split", "nope", "--force"),
+                 "split must be one of")
     assert not out.exists()
 
 
@@ -249,7 +250,7 @@ def test_nan_file_leaves_the_store_unchanged(built, reaching, tmp_path):
     rows = [f"{a},{a},{'nan' if k == 4 else a}" for k, a in enumerate(t.tolist())]
     bad.write_text("t,x,y\n" + "\n".join(rows) + "\n")
     before = _snapshot(db)
-    assert_error(invoke("db", "import", files[0], bad, "--db", db), "row 4")
+    assert_error(invoke("db", "import", files[0], bad, "--db", db), "line 6, column 'y'")
     assert _snapshot(db) == before
     assert_error(invoke("db", "import", files[0], tmp_path / "missing.npz", "--db", db),
                  "missing.npz")
@@ -276,7 +277,7 @@ def test_write_failing_half_way_rolls_the_import_back(built, reaching, monkeypat
 
     before = _snapshot(db)
     monkeypatch.setattr(MotionStore, "add_clip", failing)
-    assert_error(invoke("db", "import", *files[:4], "--db", db), "disk full")
+    assert_error(invoke("db", "import", *files[:4], "--db", db, "--force"), "disk full")
     assert len(calls) == 3
     monkeypatch.undo()
     assert _snapshot(db) == before

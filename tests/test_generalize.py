@@ -93,17 +93,64 @@ def test_lwr_without_ridge_is_exact_even_for_a_narrow_kernel():
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 10_000), st.floats(1.0, 50.0))
 def test_lwr_affine_property(seed, factor):
-    # exact whenever m + 1 examples weigh much more than the ridge: kernels at least as
-    # wide as the (full-space) nearest-neighbour distance, queries inside the examples' hull
+    """Affine outputs are reproduced up to the ridge's bias, and that bias has a closed form.
+
+    For outputs exactly affine in q the weighted normal equations are solved by the true local
+    coefficients ``b_c = [z_c(q), h * grad z_c]`` (per output c): ``X^T A Z = G b``. The ridge
+    ``lam = ridge * trace(G)`` turns the solution into ``(G + lam I)^-1 G b``, so the prediction
+    error is ``-lam e_0^T (G + lam I)^-1 b_c`` and (Cauchy-Schwarz)
+
+        |err_c| <= lam * ||(G + lam I)^-1 e_0|| * ||b_c||,
+
+    which for a kernel about one neighbour distance wide and random (non-grid) queries is far
+    above 1e-5 |z| (seed=1094, factor=1: 3.9e-5 against 1e-5 * 3.08; cond(G) ~ 1.3e3). Plus
+    rounding: ~1e2 eps cond(G + lam I) ||b_c|| (:func:`local_fit_error_bound`).
+    """
     rng = np.random.default_rng(seed)
     queries = rng.uniform(-1, 1, (8, 2))
     examples, (slope, offset, dur_slope, dur_offset) = affine_examples(queries, seed)
     dist = np.linalg.norm(queries[:, None] - queries[None], axis=2) + np.diag(np.full(8, np.inf))
     bandwidth = factor * dist.min(axis=1).mean()
-    gen = Generalizer("lwr", n_samples=40, bandwidth=bandwidth).fit(queries, examples)
+    ridge = 1e-8
+    gen = Generalizer("lwr", n_samples=40, bandwidth=bandwidth, ridge=ridge).fit(queries, examples)
     q = rng.dirichlet(np.ones(8)) @ queries
     expected = np.r_[slope @ q + offset, dur_offset + dur_slope @ q]
-    assert np.max(np.abs(gen.predict_outputs(q)[0] - expected)) < 1e-5 * np.abs(expected).max()
+    err = np.abs(gen.predict_outputs(q)[0] - expected)
+    h = default_bandwidth(queries)                       # the local coordinates' scale
+    coefficients = np.c_[expected, np.r_[slope, dur_slope[None]] * h]
+    assert np.all(err <= local_fit_error_bound(queries, q, np.full(2, bandwidth), ridge, 1,
+                                               coefficients))
+
+
+def local_fit_error_bound(queries, q, sigma, ridge, degree, coefficients):
+    """Bound on |LWR(q) - z(q)| per output for z a polynomial of degree <= ``degree``.
+
+    ``coefficients`` (p, P): z's exact local coefficients in ``u = (q_k - q) / h``. The ridge
+    bias is ``-lam e_0^T (G + lam I)^-1 b`` (see test_lwr_affine_property), bounded by
+    ``lam ||(G + lam I)^-1 e_0|| ||b||``; the solve adds rounding ~ ``eps cond(G + lam I) ||b||``
+    (1e2 eps as the constant; a kernel that sees too few examples makes G near-singular).
+    """
+    h = default_bandwidth(queries)
+    d2 = (((queries - q) / sigma) ** 2).sum(axis=1)
+    a = np.exp(-(d2 - d2.min()))
+    u = (queries - q) / h
+    cols = [np.ones(len(queries)), *u.T]
+    if degree == 2:
+        i, j = np.triu_indices(u.shape[1])
+        cols += list((u[:, i] * u[:, j]).T)
+    x = np.column_stack(cols)
+    gram = x.T @ (a[:, None] * x)
+    lam = ridge * np.trace(gram)
+    regular = gram + lam * np.eye(x.shape[1])
+    v = np.linalg.solve(regular, np.eye(x.shape[1])[0])
+    factor = 1.01 * lam * np.linalg.norm(v) + 1e2 * np.finfo(float).eps * np.linalg.cond(regular)
+    return factor * np.linalg.norm(coefficients, axis=1)
+
+
+def test_lwr_failing_examples_of_issue_12():
+    """The examples that broke the old bounds satisfy the derived ones."""
+    test_lwr_affine_property.hypothesis.inner_test(1094, 1.0)
+    test_lwr_degree_2_reproduces_quadratic_outputs.hypothesis.inner_test(0, None)
 
 
 def wiggly(q: float) -> Trajectory:
@@ -136,21 +183,37 @@ def quadratic_outputs(queries: np.ndarray, seed: int, p: int = 7) -> tuple[np.nd
     def f(q):
         q = np.atleast_2d(q)
         return c0 + q @ c1.T + np.einsum("qi,pij,qj->qp", q, c2, q)
+
+    def local_coefficients(q, h):
+        """z's exact coefficients in u = (q_k - q) / h: [z, h grad z, h_l h_j c_lj (l <= j)]."""
+        grad = c1 + np.einsum("pij,j->pi", c2 + np.swapaxes(c2, 1, 2), q)
+        sym = c2 + np.swapaxes(c2, 1, 2) - c2 * np.eye(2)      # c_ll, and c_lj + c_jl (l < j)
+        i, j = np.triu_indices(2)
+        return np.c_[f(q)[0], grad * h, sym[:, i, j] * h[i] * h[j]]
+    f.local_coefficients = local_coefficients
     return f(queries), f
 
 
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 10_000), st.sampled_from([1.0, 2.0, 5.0, None]))
 def test_lwr_degree_2_reproduces_quadratic_outputs(seed, factor):
-    # local quadratic: exact for quadratics whenever the kernel sees 3 values per dimension;
-    # without a ridge to rounding, with the default relative ridge 1e-8 to its bias, which
-    # grows with the condition number of X^T A X (wide kernels: large u^4 terms)
+    # local quadratic: quadratics are reproduced up to the ridge's bias and the rounding of
+    # the solve (local_fit_error_bound), both of which grow with the condition number of
+    # X^T A X: wide kernels (large u^4 terms) and kernels that see fewer than 3 values per
+    # dimension (leave-one-out can choose one: seed=0, factor=None picks sigma = (0.8, 0.025)
+    # on the 0.1 grid, error 9.9e-6 -- the old claim "< 1e-9 relative without a ridge" failed)
     outputs, f = quadratic_outputs(GRID, seed)
     bandwidth = None if factor is None else factor * 0.1
     q = np.random.default_rng(seed).uniform([0.25, -0.15], [0.55, 0.15], (5, 2))
-    for ridge, tol in ((0.0, 1e-9), (1e-8, 1e-5)):
+    h = default_bandwidth(GRID)
+    for ridge in (0.0, 1e-8):
         model = LocallyWeightedRegression(bandwidth, ridge=ridge, degree=2).fit(GRID, outputs)
-        assert np.max(np.abs(model.predict(q) - f(q))) < tol * np.abs(f(q)).max()
+        err = np.abs(model.predict(q) - f(q))
+        for row, qi in zip(err, q):
+            assert np.all(row <= local_fit_error_bound(GRID, qi, model.bandwidth_, ridge, 2,
+                                                       f.local_coefficients(qi, h)))
+        if bandwidth is not None and bandwidth >= 0.1:  # sees >= 3 values per dimension:
+            assert np.max(err) < 1e-5 * np.abs(f(q)).max()  # well conditioned, near exact
     # ... and the local linear model is not (the test is not vacuous)
     linear = LocallyWeightedRegression(bandwidth, degree=1).fit(GRID, outputs)
     assert np.max(np.abs(linear.predict(q) - f(q))) > 1e-3 * np.abs(f(q)).max()

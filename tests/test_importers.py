@@ -47,10 +47,10 @@ def test_csv_columns_time_and_errors(tmp_path):
     np.testing.assert_allclose(plain.t, [0, 0.5, 1.0])
     assert plain.y.shape == (3, 2)
     f.write_text("t,x\n0.0,1.0\n0.1,nan\n0.2,3.0\n")
-    with pytest.raises(DatasetError, match="data row 1, column 'x' is not finite"):
+    with pytest.raises(DatasetError, match="line 3, column 'x' is not finite"):
         im.read_csv(f)
     f.write_text("t,x\n0.0,1.0\n0.1\n")
-    with pytest.raises(DatasetError, match="row 1 has 1 columns"):
+    with pytest.raises(DatasetError, match="line 3 has 1 columns"):
         im.read_csv(f)
     f.write_text("t,x\n0.0,1.0\n0.0,2.0\n")
     with pytest.raises(DatasetError, match="strictly increasing"):

@@ -94,5 +94,5 @@ def test_csv_round_trip(tmp_path, demo3):
 def test_csv_ragged(tmp_path):
     path = tmp_path / "bad.csv"
     path.write_text("t,y0\n0,1\n1,2,3\n")
-    with pytest.raises(TrajectoryError, match="row 1"):
+    with pytest.raises(TrajectoryError, match="line 3 has 3 columns"):
         Trajectory.from_csv(path)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 from collections.abc import Iterator
 from typing import Any
 
@@ -56,25 +57,34 @@ def _cli_errors() -> Iterator[None]:
 
 
 def _vector(text: str | None, name: str) -> list[float] | None:
-    """Parse ``"1,2.5,-3"`` into floats."""
+    """Parse ``"1,2.5,-3"`` into finite floats; an empty entry (``"1,,2"``) is an error."""
     if text is None:
         return None
+    parts = text.replace(" ", "").split(",")
+    if any(p == "" for p in parts):
+        raise ParameterError(f"--{name} has an empty entry in {text!r}; give comma-separated "
+                             "numbers like 1,2.5,-3")
     try:
-        return [float(v) for v in text.replace(" ", "").split(",") if v != ""]
+        values = [float(v) for v in parts]
     except ValueError:
         raise ParameterError(f"--{name} must be comma-separated numbers like 1,2.5,-3; "
                              f"got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise ParameterError(f"--{name} must hold finite numbers, got {text!r}")
+    return values
 
 
-def _parse_params(items: list[str]) -> dict[str, Any]:
-    """``["scaling=pastor", "alpha_z=30"]`` -> dict; values parsed as JSON when they can be."""
+def _parse_params(items: list[str], option: str = "--param") -> dict[str, Any]:
+    """``["scaling=pastor", "alpha_z=30"]`` -> dict; values parsed as JSON when they can be.
+
+    ``option`` is the command-line option the items came from (named in errors)."""
     params: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key:
-            raise ParameterError(f"--param expects KEY=VALUE, got {item!r}")
+            raise ParameterError(f"{option} expects KEY=VALUE, got {item!r}")
         try:
             params[key] = json.loads(value)
-        except json.JSONDecodeError:
+        except (json.JSONDecodeError, RecursionError):
             params[key] = value
     return params

@@ -87,15 +87,22 @@ def db_import(
     option: Annotated[Optional[list[str]],
                       typer.Option(help="reader option KEY=VALUE, e.g. units=m (repeatable)")
                       ] = None,
+    force: Annotated[bool, typer.Option(
+        "--force", help="import recordings the store already holds (same name and samples) "
+                        "again, as new clips")] = False,
 ) -> None:
-    """Read recordings and store them as clips, all files in one transaction (all or none)."""
+    """Read recordings and store them as clips, all files in one transaction (all or none).
+
+    A recording the store already holds (a clip of the same name with the same samples) is
+    refused, so importing a file twice does not double it silently; --force imports it again.
+    """
     from .database import MotionStore
     from .datasets.importers import read_any
 
     with _cli_errors():
-        labels = _parse_params(label or [])
+        labels = _parse_params(label or [], "--label")
         task_query = _vector(query, "query")
-        options = _parse_params(option or [])
+        options = _parse_params(option or [], "--option")
         trajs = []
         for path in paths:              # read (and validate) everything before writing
             try:
@@ -104,6 +111,8 @@ def db_import(
                 raise ParameterError(f"{path}: its reader does not take the option(s) "
                                      f"{sorted(options)} ({exc})") from None
         with MotionStore(db) as store:
+            if not force:
+                _refuse_copies(store, trajs, db)
             ids = store.add_clips(trajs, kind=kind, labels=[labels] * len(trajs),
                                   queries=[task_query] * len(trajs))
             total = store.count_clips()
@@ -111,6 +120,25 @@ def db_import(
         console.print(f"imported {len(ids)} clip(s), {frames:,} frames, from {len(paths)} "
                       f"file(s) into {escape(str(db))}: ids {ids[0]}..{ids[-1]} "
                       f"(the store holds {total} clips)", soft_wrap=True)
+
+
+def _refuse_copies(store, trajs, db: Path) -> None:
+    """ParameterError if a clip of the same name holds exactly the samples of a new recording."""
+    import numpy as np
+
+    by_name: dict[str, list] = {}
+    for info in store.clips():
+        by_name.setdefault(info.name, []).append(info)
+    for traj in trajs:
+        name = str(traj.meta.get("name", "clip"))
+        for info in by_name.get(name, []):
+            if (info.n_steps, info.n_dims) != (traj.n_steps, traj.n_dims):
+                continue
+            old = store.get_clip(info.id)
+            if np.array_equal(old.t, traj.t) and np.array_equal(old.y, traj.y):
+                raise ParameterError(
+                    f"{db} already holds {name!r} as clip {info.id} (same samples); nothing "
+                    "was imported. Pass --force to import it again as a new clip")
 
 
 @db_app.command("build")
@@ -132,8 +160,13 @@ def db_build(
                   typer.Option(help="resample every clip to this step (s) first")] = None,
     scaling: Annotated[str, typer.Option(help="state scaling: block or dim")] = "block",
     velocity_weight: Annotated[float, typer.Option(help="weight of the velocity block")] = 1.0,
+    force: Annotated[bool, typer.Option("--force",
+                                        help="replace an existing index of this name")] = False,
 ) -> None:
-    """Build the tree and transition graphs of the store's clips and save them as NAME."""
+    """Build the tree and transition graphs of the store's clips and save them as NAME.
+
+    An existing index of the same name is kept (exit code 2) unless --force replaces it.
+    """
     import time
 
     from .database import build_index
@@ -145,6 +178,9 @@ def db_build(
         if spec_rule:
             tree_params["mixed_spread"] = None
         with _open_store(db) as store:
+            if name in store.indexes() and not force:
+                raise ParameterError(f"{db} already has an index {name!r}; pass --force to "
+                                     "replace it, or --name NEW to build another")
             start = time.perf_counter()
             index = build_index(store, name, kind=kind, dt=dt, scaling=scaling,
                                 velocity_weight=velocity_weight, split=split, **tree_params)

@@ -49,6 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.lti import discretize
+from ..core.validation import as_float
 from ..errors import ParameterError
 from ..primitives._base import as_positive
 from .spring_pair import AgentPlan, PairRollout, SpringPair
@@ -188,17 +189,20 @@ class InteractionLearner:
                                  "rest length d (the learner follows one pair)")
         for name, value, allowed in (("weights", weights, WEIGHTS), ("output", output, OUTPUTS),
                                      ("displacement", displacement, DISPLACEMENTS)):
-            if value not in allowed:
+            if not isinstance(value, str) or value not in allowed:
                 raise ParameterError(f"{name} must be one of {allowed}, got {value!r}")
         if output == "feedforward" and weights != "time":
             raise ParameterError("output='feedforward' needs weights='time' (a scalar "
                                  "feed-forward would be a constant push); use output='gain'")
         if not 0.0 < float(tolerance) < 1.0:
             raise ParameterError(f"tolerance must lie in (0, 1), got {tolerance!r}")
+        for name, value, low in (("n_steps", n_steps, 2), ("n_dims", n_dims, 1)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+                raise ParameterError(f"{name} must be an integer >= {low}, got {value!r}")
         self.pair, self.n_steps, self.n_dims = pair, int(n_steps), int(n_dims)
         self.mu = as_positive(mu, "mu")
         self.weights, self.output, self.displacement = weights, output, displacement
-        self.tolerance = float(tolerance)
+        self.tolerance = as_float(tolerance, "tolerance")
         self.window, self.cycle = as_positive(window, "window"), as_positive(cycle, "cycle")
         self.resolution = as_positive(resolution, "resolution")
         self._mask = _mask(learners, dofs, self.n_dims)
@@ -237,9 +241,10 @@ class InteractionLearner:
 
     def signals(self, rollout: PairRollout) -> tuple[np.ndarray, np.ndarray]:
         """``D`` (m) and ``F`` (N) of an unbatched rollout, each shape (T, 2, n)."""
-        if rollout.y.ndim != 3 or rollout.y.shape[0] != self.n_steps:
-            raise ParameterError(f"expected an unbatched rollout of {self.n_steps} samples, "
-                                 f"got y of shape {rollout.y.shape}")
+        if rollout.y.shape != (self.n_steps, 2, self.n_dims):
+            raise ParameterError(f"expected an unbatched rollout of {self.n_steps} samples of 2 "
+                                 f"agents in {self.n_dims} dimensions (the learner's n_steps, "
+                                 f"n_dims), got y of shape {rollout.y.shape}")
         force = np.stack([rollout.spring, -rollout.spring], axis=1)
         if self.displacement == "deformation":
             return _deformation(rollout.y, float(rollout.rest_length)), force
@@ -304,6 +309,12 @@ class InteractionLearner:
 
         ``simulate_kwargs`` go to :meth:`SpringPair.simulate` (``y0``, ``yd0``, ``avoidance``).
         """
+        for a, plan in enumerate(plans):
+            if (plan.n_steps, plan.n_dims) != (self.n_steps, self.n_dims):
+                raise ParameterError(
+                    f"plan {a} has {plan.n_steps} samples in {plan.n_dims} dimensions but the "
+                    f"learner was made for n_steps={self.n_steps}, n_dims={self.n_dims}; build "
+                    f"it as InteractionLearner(pair, {plan.n_steps}, {plan.n_dims})")
         rollouts = []
         for i in range(int(n_trials)):
             learning = not (control and i == 0)

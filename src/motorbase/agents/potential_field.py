@@ -43,7 +43,11 @@ POTENTIALS = ("gaussian", "firas")
 
 
 def _point(value: ArrayLike, name: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a finite 2-D or 3-D point, got {value!r:.60}"
+                             ) from None
     if arr.ndim != 1 or arr.size not in (2, 3) or not np.all(np.isfinite(arr)):
         raise ParameterError(f"{name} must be a finite 2-D or 3-D point, got {value!r}")
     return arr
@@ -142,7 +146,7 @@ class PotentialField:
         dims = {o.center.size for o in obstacles}
         if len(dims) != 1:
             raise ParameterError(f"obstacles mix spatial dimensions {sorted(dims)}")
-        if potential not in POTENTIALS:
+        if not isinstance(potential, str) or potential not in POTENTIALS:
             raise ParameterError(f"potential must be one of {POTENTIALS}, got {potential!r}")
         self.obstacles = tuple(obstacles)
         self.n_dims = dims.pop()

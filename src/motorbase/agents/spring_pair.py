@@ -172,7 +172,14 @@ class SpringPair:
         self.alpha = as_positive(alpha, "alpha")
         self.beta = self.alpha / 4.0 if beta is None else as_positive(beta, "beta")
         self.dt = as_positive(dt, "dt")
-        self._weights = _etd_weights(self.alpha, self.beta, self.dt)
+        with np.errstate(over="raise", invalid="raise"):
+            try:
+                self._weights = _etd_weights(self.alpha, self.beta, self.dt)
+            except (FloatingPointError, OverflowError):
+                raise ParameterError(
+                    f"alpha = {self.alpha:g}, beta = {self.beta:g} 1/s and dt = {self.dt:g} s "
+                    "overflow the integrator's weights; use physical gains (alpha dt <~ 1e3)"
+                ) from None
 
     def __repr__(self) -> str:
         return (f"SpringPair(k={self.k!r}, d={self.d!r}, m={self.m}, alpha={self.alpha}, "

@@ -29,23 +29,45 @@ __all__ = ["GaussianBasis", "WIDTH_RULES", "widths_from_centers", "normalize_log
 WIDTH_RULES = ("reference", "jsi", "overlap")
 
 
+def _float_array(value: object, name: str) -> np.ndarray:
+    try:
+        return np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a numeric array, got {value!r:.60}") from None
+
+
 def widths_from_centers(centers: np.ndarray, rule: str = "reference") -> np.ndarray:
     """Inverse squared widths ``h_i`` from centre spacing by a named rule (see module doc)."""
-    centers = np.asarray(centers, dtype=float)
+    centers = _float_array(centers, "centers")
+    if not isinstance(rule, str):
+        raise ParameterError(f"unknown width rule {rule!r:.60}; choose one of {WIDTH_RULES}")
     if centers.ndim != 1 or centers.size < 2:
         raise ParameterError(f"need at least 2 basis centres, got shape {centers.shape}")
     spacing = np.abs(np.diff(centers))
     if np.any(spacing <= 0):
         raise ParameterError("basis centres must be distinct")
     spacing = np.append(spacing, spacing[-1])
+    with np.errstate(over="ignore", divide="ignore"):
+        widths = _widths(spacing, rule)
+    if not np.all(np.isfinite(widths)) or widths.max() > 1e150:
+        raise ParameterError(
+            f"basis centres {float(spacing.min()):.3g} apart give widths beyond floating point "
+            "(h_i ~ 1/spacing^2); the phase range is too small: for a DMP use a larger x_end "
+            "(e.g. >= 1e-8) or fewer basis functions")
+    return widths
+
+
+def _widths(spacing: np.ndarray, rule: str) -> np.ndarray:
     if rule == "reference":
-        return 0.5 / (0.55 * spacing) ** 2
-    if rule == "jsi":
-        return 1.0 / spacing**2
-    if rule == "overlap":
+        widths = 0.5 / (0.55 * spacing) ** 2
+    elif rule == "jsi":
+        widths = 1.0 / spacing**2
+    elif rule == "overlap":
         sigma = 0.5 * spacing / np.sqrt(-2.0 * np.log(0.7))
-        return 1.0 / (2.0 * sigma**2)
-    raise ParameterError(f"unknown width rule {rule!r}; choose one of {WIDTH_RULES}")
+        widths = 1.0 / (2.0 * sigma**2)
+    else:
+        raise ParameterError(f"unknown width rule {rule!r}; choose one of {WIDTH_RULES}")
+    return widths
 
 
 _LOG_FLOOR = -700.0   # exp(-700) = 9.9e-305: still a normal double
@@ -101,8 +123,8 @@ def set_kernel_arrays(basis: object, what: str) -> None:
 
     Shared by the frozen basis dataclasses (Gaussian here, von Mises in :mod:`.vonmises`).
     """
-    c = np.array(basis.centers, dtype=float)
-    h = np.array(basis.widths, dtype=float)
+    c = _float_array(basis.centers, "centers")
+    h = _float_array(basis.widths, "widths")
     if c.ndim != 1 or c.shape != h.shape or c.size == 0:
         raise ParameterError(f"centers {c.shape} and widths {h.shape} must be equal 1-D shapes")
     if not (np.all(np.isfinite(c)) and np.all(np.isfinite(h)) and np.all(h > 0)):

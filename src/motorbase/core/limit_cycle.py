@@ -56,7 +56,7 @@ class LimitCycle:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gamma", as_positive(self.gamma, "gamma"))
-        if self.radial not in RADIAL_LAWS:
+        if not isinstance(self.radial, str) or self.radial not in RADIAL_LAWS:
             raise ParameterError(f"radial must be one of {RADIAL_LAWS}, got {self.radial!r}")
 
     # ------------------------------------------------------------ validation

@@ -129,7 +129,7 @@ class SpringDamperDiscretization:
     def __post_init__(self) -> None:
         for name in ("alpha", "beta", "tau", "dt"):
             as_positive(getattr(self, name), name)
-        if self.hold not in HOLDS:
+        if not isinstance(self.hold, str) or self.hold not in HOLDS:
             raise ParameterError(f"hold must be one of {HOLDS}, got {self.hold!r}")
         h = self.dt
         a_h = np.array([[0.0, 1.0], [-self.alpha * self.beta, -self.alpha]]) * (h / self.tau)
@@ -391,8 +391,19 @@ class SpringDamperDiscretization:
         return self.simulate(np.eye(2), v)
 
 
-@lru_cache(maxsize=256)
 def discretize(alpha: float, beta: float, tau: float, dt: float,
                hold: str = "cubic") -> SpringDamperDiscretization:
     """Memoised :class:`SpringDamperDiscretization` (instances are immutable)."""
-    return SpringDamperDiscretization(float(alpha), float(beta), float(tau), float(dt), hold)
+    if not isinstance(hold, str):
+        raise ParameterError(f"hold must be one of {HOLDS}, got {hold!r:.60}")
+    return _discretize(as_positive(alpha, "alpha"), as_positive(beta, "beta"),
+                       as_positive(tau, "tau"), as_positive(dt, "dt"), hold)
+
+
+@lru_cache(maxsize=256)
+def _discretize(alpha: float, beta: float, tau: float, dt: float,
+                hold: str) -> SpringDamperDiscretization:
+    return SpringDamperDiscretization(alpha, beta, tau, dt, hold)
+
+
+discretize.cache_clear = _discretize.cache_clear  # type: ignore[attr-defined]

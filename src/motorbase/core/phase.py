@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
-from .validation import as_positive
+from .validation import as_float, as_positive
 
 __all__ = ["ExponentialPhase", "LinearPhase", "SigmoidGate"]
 
@@ -106,13 +106,20 @@ class SigmoidGate:
 
     def __post_init__(self) -> None:
         as_positive(self.alpha_v, "alpha_v")
-        if not np.isfinite(self.v_max) or self.v_max <= 1.0:
+        if not isinstance(self.v_max, (int, float, np.integer, np.floating)) \
+                or isinstance(self.v_max, bool) or not np.isfinite(float(self.v_max)) \
+                or self.v_max <= 1.0:
             raise ParameterError(f"v_max must be finite and > 1, got {self.v_max!r}")
 
     @classmethod
     def from_end_value(cls, v_end: float = 0.1, headroom: float = 1e-6) -> "SigmoidGate":
         """Gate with ``v(tau) = v_end`` and ``v_max = 1 + headroom`` (dmpbbo's parameterisation)."""
-        v_max = 1.0 + as_positive(headroom, "headroom")
+        headroom = as_positive(headroom, "headroom")
+        if not 1e-15 <= headroom <= 1e6:
+            raise ParameterError(f"headroom must lie in [1e-15, 1e6] (v_max = 1 + headroom must "
+                                 f"differ from 1 in floating point), got {headroom:g}")
+        v_max = 1.0 + headroom
+        v_end = as_float(v_end, "v_end")
         if not 0.0 < v_end < 1.0:
             raise ParameterError(f"v_end must lie in (0, 1), got {v_end!r}")
         alpha_v = np.log((v_max / v_end - 1.0) / (v_max - 1.0))

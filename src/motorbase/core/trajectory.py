@@ -12,15 +12,19 @@ from __future__ import annotations
 import csv
 import io
 import json
+import zipfile
+import zlib
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import SerializationError, TrajectoryError
+from ..errors import ParameterError, SerializationError, TrajectoryError
+from .csvfile import read_csv_table
+from .validation import as_path, as_positive, n_samples
 
-__all__ = ["Trajectory", "as_finite_array", "TRAJECTORY_FORMAT_VERSION"]
+__all__ = ["Trajectory", "as_finite_array", "as_trajectory", "TRAJECTORY_FORMAT_VERSION"]
 
 TRAJECTORY_FORMAT_VERSION = 1
 _UNIFORM_RTOL = 1e-6
@@ -48,7 +52,7 @@ def as_finite_array(value: ArrayLike, name: str, ndim: int | None = None) -> np.
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
         raise TrajectoryError(
-            f"{name} contains a non-finite value ({arr[idx]!r}) at index {idx}; "
+            f"{name} contains a non-finite value ({float(arr[idx]):g}) at index {idx}; "
             "all samples must be finite"
         )
     return arr
@@ -120,8 +124,8 @@ class Trajectory:
         if np.any(steps <= 0.0):
             i = int(np.argmax(steps <= 0.0))
             raise TrajectoryError(
-                f"t must be strictly increasing; t[{i + 1}] = {t_arr[i + 1]!r} "
-                f"is not after t[{i}] = {t_arr[i]!r}"
+                f"t must be strictly increasing; t[{i + 1}] = {float(t_arr[i + 1])!r} "
+                f"is not after t[{i}] = {float(t_arr[i])!r}"
             )
         y_arr = _as_2d(as_finite_array(y, "y"), "y", n)
         derivs = []
@@ -137,6 +141,8 @@ class Trajectory:
         object.__setattr__(self, "_y", _frozen(y_arr))
         object.__setattr__(self, "_yd", derivs[0])
         object.__setattr__(self, "_ydd", derivs[1])
+        if meta is not None and not isinstance(meta, Mapping):
+            raise TrajectoryError(f"meta must be a mapping (dict), got {type(meta).__name__}")
         object.__setattr__(self, "_meta", dict(meta or {}))
 
     def _derivative(self, values: np.ndarray) -> np.ndarray:
@@ -254,17 +260,19 @@ class Trajectory:
     def resample(self, dt: float) -> "Trajectory":
         """Resample on a uniform grid of step ``dt`` from ``t[0]`` to at most ``t[-1]``.
 
-        Positions and velocities are interpolated by a piecewise cubic Hermite spline
+        The grid may hold at most :func:`motorbase.core.validation.max_samples` samples
+        (checked before allocating). Positions and velocities are interpolated by a piecewise
+        cubic Hermite spline
         through ``(t, y, yd)`` (``scipy.interpolate.CubicHermiteSpline``); velocities and
         accelerations are the spline's first and second derivatives.
         """
         from scipy.interpolate import CubicHermiteSpline
 
-        if not np.isfinite(dt) or dt <= 0.0:
-            raise TrajectoryError(f"dt must be a positive finite number of seconds, got {dt!r}")
-        n = int(np.floor(self.duration / dt + 1e-9)) + 1
-        if n < 2:
-            raise TrajectoryError(f"dt = {dt} s is longer than the duration {self.duration} s")
+        try:
+            dt = as_positive(dt, "dt")
+            n = n_samples(self.duration, dt, "the trajectory's duration")
+        except ParameterError as exc:
+            raise TrajectoryError(str(exc)) from None
         t_new = self._t[0] + dt * np.arange(n)
         spline = CubicHermiteSpline(self._t, self._y, self.yd, axis=0)
         return Trajectory(t_new, spline(t_new), spline(t_new, 1), spline(t_new, 2), self._meta)
@@ -294,8 +302,20 @@ class Trajectory:
         Files written by :meth:`to_npz` are read with derivatives and metadata; any other
         NPZ with arrays ``t`` and ``y`` is accepted too (derivatives then computed).
         """
+        path = Path(as_path(path))
+        if path.is_dir():
+            raise SerializationError(f"{path}: is a folder, not an NPZ file")
         try:
-            with np.load(Path(path), allow_pickle=False) as data:
+            with open(path, "rb") as fh:
+                magic = fh.read(4)
+        except OSError as exc:
+            raise SerializationError(f"{path}: cannot read NPZ trajectory: "
+                                     f"{exc.strerror or exc}") from None
+        if magic not in (b"PK\x03\x04", b"PK\x05\x06"):
+            raise SerializationError(f"{path}: not an NPZ file (not a zip archive); write one "
+                                     "with Trajectory.to_npz or numpy.savez")
+        try:
+            with np.load(path, allow_pickle=False) as data:
                 keys = set(data.files)
                 if not {"t", "y"} <= keys:
                     raise SerializationError(
@@ -304,6 +324,8 @@ class Trajectory:
                 meta: dict[str, Any] = {}
                 if "header" in keys:
                     header = json.loads(str(data["header"]))
+                    if not isinstance(header, dict):
+                        raise SerializationError(f"{path}: the NPZ header is not a JSON object")
                     version = header.get("version")
                     if header.get("format") != "motorbase.trajectory":
                         raise SerializationError(f"{path}: unknown NPZ format {header.get('format')!r}")
@@ -313,13 +335,23 @@ class Trajectory:
                             f"(this motorbase reads version {TRAJECTORY_FORMAT_VERSION})"
                         )
                     meta = header.get("meta", {})
+                    if not isinstance(meta, dict):
+                        raise SerializationError(f"{path}: the NPZ header's meta is not an object")
                 yd = data["yd"] if "yd" in keys else None
                 ydd = data["ydd"] if "ydd" in keys else None
-                return cls(data["t"], data["y"], yd, ydd, meta)
-        except (OSError, ValueError, json.JSONDecodeError) as exc:
-            if isinstance(exc, (SerializationError, TrajectoryError)):
-                raise
+                arrays = data["t"], data["y"], yd, ydd
+        except (SerializationError, TrajectoryError):
+            raise
+        except zipfile.BadZipFile:
+            raise SerializationError(f"{path}: not an NPZ file (not a zip archive); write one "
+                                     "with Trajectory.to_npz or numpy.savez") from None
+        except (OSError, ValueError, EOFError, KeyError, RecursionError, zipfile.LargeZipFile,
+                NotImplementedError, zlib.error) as exc:
             raise SerializationError(f"{path}: cannot read NPZ trajectory: {exc}") from None
+        try:
+            return cls(*arrays, meta)
+        except TrajectoryError as exc:
+            raise TrajectoryError(f"{path}: {exc}") from None
 
     def to_csv(self, path: str | Path | None = None) -> str:
         """Write ``t, y_0 .. y_{D-1}`` as CSV with a header row; return the text.
@@ -338,30 +370,26 @@ class Trajectory:
 
     @classmethod
     def from_csv(cls, path: str | Path, meta: Mapping[str, Any] | None = None) -> "Trajectory":
-        """Read a CSV whose first column is time (s) and the others positions.
+        """Read a CSV by the one CSV rule of :mod:`motorbase.core.csvfile`.
 
-        A header row is detected (first row not numeric) and skipped.
+        Time (s) is the column named ``t``/``time``/``times``/``timestamp``/``time_s`` in the
+        header, else the first column; the other columns are positions. A header row (a first
+        row that is not all numbers) is optional. Errors name the file, line and column.
         """
-        try:
-            rows = list(csv.reader(Path(path).read_text().splitlines()))
-        except OSError as exc:
-            raise SerializationError(f"{path}: cannot read CSV: {exc}") from None
-        rows = [r for r in rows if r and any(c.strip() for c in r)]
-        if rows:
-            try:
-                [float(c) for c in rows[0]]
-            except ValueError:
-                rows = rows[1:]
-        if not rows:
-            raise TrajectoryError(f"{path}: the CSV holds no data rows")
-        width = len(rows[0])
-        for i, r in enumerate(rows):
-            if len(r) != width:
-                raise TrajectoryError(f"{path}: row {i} has {len(r)} columns, expected {width}")
-        if width < 2:
+        table = read_csv_table(path, error=TrajectoryError)
+        if table.data.shape[1] < 2:
             raise TrajectoryError(f"{path}: need a time column and at least one value column")
+        tcol = table.time_index
+        values = np.delete(table.data, tcol, axis=1)
         try:
-            data = np.array([[float(c) for c in r] for r in rows])
-        except ValueError as exc:
-            raise TrajectoryError(f"{path}: non-numeric CSV value: {exc}") from None
-        return cls(data[:, 0], data[:, 1:], meta=meta or {"source": str(path)})
+            return cls(table.data[:, tcol], values, meta=meta or {"source": str(path)})
+        except TrajectoryError as exc:
+            raise TrajectoryError(f"{path}: {exc}") from None
+
+
+def as_trajectory(value: Any, name: str = "traj") -> Trajectory:
+    """``value`` if it is a :class:`Trajectory`, else ``TrajectoryError`` naming ``name``."""
+    if not isinstance(value, Trajectory):
+        raise TrajectoryError(f"{name} must be a motorbase.Trajectory, got "
+                              f"{type(value).__name__}; build one with Trajectory(t, y)")
+    return value

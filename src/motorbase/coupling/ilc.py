@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.signal import butter, filtfilt
 
+from ..core.validation import as_float, fmt
 from ..errors import ParameterError
 from .lifted import (ConvergenceReport, LiftedSystem, _spectral_radius, _two_norm, _unvec, _vec,
                      lifted_matrix)
@@ -150,7 +151,11 @@ class ILC:
                  lead: int = 1, forgetting: float = 1.0, cutoff_hz: float | None = None,
                  sample_time: float | None = None, filter_order: int = 2,
                  on_divergence: str = "warn", tol: float = 0.0) -> None:
-        grid = np.asarray(phase_grid, dtype=float)
+        try:
+            grid = np.asarray(phase_grid, dtype=float)
+        except (TypeError, ValueError):
+            raise ParameterError(f"phase_grid must be a numeric 1-D array, got "
+                                 f"{phase_grid!r:.60}") from None
         if grid.ndim != 1 or grid.size < 3 or not np.all(np.isfinite(grid)):
             raise ParameterError(f"phase_grid must be a finite 1-D array of >= 3 phases, got "
                                  f"shape {grid.shape}")
@@ -158,31 +163,41 @@ class ILC:
         if not (np.all(step > 0) or np.all(step < 0)):
             raise ParameterError("phase_grid must be strictly monotonic")
         self.phase_grid = grid
+        if isinstance(n_channels, bool) or not isinstance(n_channels, (int, np.integer)):
+            raise ParameterError(f"n_channels must be an integer >= 1, got {n_channels!r}")
         self.n_channels = int(n_channels)
         if self.n_channels < 1:
             raise ParameterError(f"n_channels must be >= 1, got {n_channels}")
         self.gain_matrix = self._gain(gain)
         self.gain = gain
-        if isinstance(lead, bool) or int(lead) != lead or not 0 <= int(lead) < grid.size - 1:
+        if isinstance(lead, bool) or not isinstance(lead, (int, float, np.integer, np.floating)) \
+                or not np.isfinite(lead) or int(lead) != lead or not 0 <= int(lead) < grid.size - 1:
             raise ParameterError(f"lead must be an integer in 0..{grid.size - 2}, got {lead!r}")
         self.lead = int(lead)
-        self.forgetting = float(forgetting)
-        if not 0.0 < self.forgetting <= 1.0:
+        self.forgetting = as_float(forgetting, "forgetting")
+        if not 0.0 < self.forgetting <= 1.0:      # also refuses nan
             raise ParameterError(f"forgetting must lie in (0, 1], got {forgetting!r}")
         self.cutoff_hz, self.sample_time = cutoff_hz, sample_time
         self.filter_order = int(filter_order)
         self._filter = self._butterworth()
-        if on_divergence not in ON_DIVERGENCE:
+        if not isinstance(on_divergence, str) or on_divergence not in ON_DIVERGENCE:
             raise ParameterError(f"on_divergence must be one of {ON_DIVERGENCE}, "
                                  f"got {on_divergence!r}")
         self.on_divergence = on_divergence
-        self.tol = float(tol)
+        self.tol = as_float(tol, "tol")
+        if not 0.0 <= self.tol < np.inf:
+            raise ParameterError(f"tol must be a finite RMS error >= 0, got {tol!r}")
         self.coupling_ = np.zeros((grid.size, self.n_channels))
         self.report_: ConvergenceReport | None = None
 
     def _gain(self, gain: ArrayLike) -> np.ndarray:
-        g = np.asarray(gain, dtype=float)
         m = self.n_channels
+        try:
+            g = np.asarray(gain, dtype=float)
+        except (TypeError, ValueError):
+            raise ParameterError(f"gain must be numeric, got {gain!r}") from None
+        if not np.all(np.isfinite(g)):
+            raise ParameterError(f"gain must be finite, got {fmt(g)}")
         if g.ndim == 0:
             g = g * np.eye(m)
         elif g.shape == (m,):

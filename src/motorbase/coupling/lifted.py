@@ -133,6 +133,13 @@ def lifted_matrix(plant: Any, coupling: ArrayLike | None = None, delta: float = 
     -------
     LiftedSystem
     """
+    try:
+        delta = float(delta)
+    except (TypeError, ValueError):
+        delta = float("nan")
+    if not (np.isfinite(delta) and delta != 0.0):
+        raise ParameterError(f"delta (the impulse height of the finite differences) must be a "
+                             f"non-zero finite number, e.g. 1e-4, got {delta!r}")
     grid = np.asarray(plant.phase_grid, dtype=float)
     n_s, n_c = grid.size, int(plant.n_channels)
     c0 = np.zeros((n_s, n_c)) if coupling is None else np.asarray(coupling, dtype=float)
@@ -141,7 +148,7 @@ def lifted_matrix(plant: Any, coupling: ArrayLike | None = None, delta: float = 
     if method == "auto":
         batched = hasattr(plant, "run_batch")
         method = "toeplitz" if getattr(plant, "time_invariant", False) or not batched else "full"
-    if method not in ("full", "toeplitz"):
+    if not isinstance(method, str) or method not in ("full", "toeplitz"):
         raise ParameterError(f"method must be 'auto', 'full' or 'toeplitz', got {method!r}")
     base = plant.run(c0)
     if not base.completed or not np.all(np.isfinite(base.error)):
@@ -175,6 +182,10 @@ def lifted_matrix(plant: Any, coupling: ArrayLike | None = None, delta: float = 
                 h = resp[at:, out]
                 block = np.where(valid, h[np.clip(lags, 0, n_s - at - 1)], 0.0)
                 big_p[out * n_s:(out + 1) * n_s, ch * n_s:(ch + 1) * n_s] = block
+    if not np.all(np.isfinite(big_p)):
+        raise ParameterError(f"the finite differences with delta = {delta:g} gave non-finite "
+                             "entries of P (an impulse response diverged or delta is too small); "
+                             "use a moderate delta such as 1e-4")
     return LiftedSystem(big_p, e0, c0, method, at if method == "toeplitz" else None)
 
 

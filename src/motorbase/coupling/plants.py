@@ -26,6 +26,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.validation import as_float, fmt
 from ..errors import ParameterError
 from .ilc import Repetition
 from .terms import PhaseCoupling, coupling_response
@@ -41,6 +42,20 @@ class GoalChange:
 
     time: float
     goal: np.ndarray
+
+    def __post_init__(self) -> None:
+        time = as_float(self.time, "time")
+        if not 0.0 <= time < np.inf:
+            raise ParameterError(f"GoalChange time must be a finite time >= 0 (s), got {time:g}")
+        try:
+            goal = np.asarray(self.goal, dtype=float)
+        except (TypeError, ValueError):
+            goal = np.array([np.nan])
+        if goal.ndim != 1 or goal.size == 0 or not np.all(np.isfinite(goal)):
+            raise ParameterError(f"GoalChange goal must be a finite vector, got "
+                                 f"{self.goal!r:.60}")
+        object.__setattr__(self, "time", time)
+        object.__setattr__(self, "goal", goal)
 
 
 class _Sample:
@@ -60,6 +75,23 @@ def _phase_interp(grid: np.ndarray, phase: np.ndarray, values: np.ndarray) -> np
     idx = np.clip(np.searchsorted(xs, grid) - 1, 0, xs.size - 2)
     w = np.clip((grid - xs[idx]) / (xs[idx + 1] - xs[idx]), 0.0, 1.0)[None, :, None]
     return vals[:, idx] * (1 - w) + vals[:, idx + 1] * w
+
+
+def _feedback_matrix(feedback_gain: ArrayLike, n_channels: int) -> np.ndarray:
+    """``K_fb`` of shape (m, m) from a scalar, a diagonal (m,) or a matrix (m, m)."""
+    try:
+        gain = np.asarray(feedback_gain, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"feedback_gain must be numeric, got {feedback_gain!r}") from None
+    if not np.all(np.isfinite(gain)):
+        raise ParameterError(f"feedback_gain must be finite, got {fmt(gain)}")
+    m = n_channels
+    matrix = (gain * np.eye(m) if gain.ndim == 0 else np.diag(gain) if gain.shape == (m,)
+              else gain)
+    if matrix.shape != (m, m):
+        raise ParameterError(f"feedback_gain must be a scalar, ({m},) or ({m}, {m}) for the "
+                             f"{m} channel(s) of the error source, got shape {gain.shape}")
+    return matrix
 
 
 class CoupledArmsPlant:
@@ -121,9 +153,7 @@ class CoupledArmsPlant:
         self.extra = list(extra_couplings or [None] * n_agents)
         self.mode, self.kappa = mode, kappa
         self.n_channels = int(source.n_channels)
-        gain = np.asarray(feedback_gain, dtype=float)
-        self.feedback = (gain * np.eye(self.n_channels) if gain.ndim == 0
-                         else np.diag(gain) if gain.ndim == 1 else gain)
+        self.feedback = _feedback_matrix(feedback_gain, self.n_channels)
         self.sensor = sensor
         share = np.abs(source.distribute(np.ones(self.n_channels))).sum(axis=-1)
         self.learning_agents = [a for a in range(n_agents) if share[a] > 0]

@@ -57,7 +57,8 @@ def _finite(value: ArrayLike, name: str, ndim: int | None = None) -> np.ndarray:
         raise ParameterError(f"{name} must have {ndim} dimension(s), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
-        raise ParameterError(f"{name} contains NaN or inf (first at index {tuple(bad)})")
+        raise ParameterError(f"{name} contains NaN or inf (first at index "
+                             f"{tuple(int(i) for i in bad)})")
     return arr
 
 
@@ -126,7 +127,7 @@ class PhaseProfile:
             k = int(np.argmax(step * np.sign(step[0]) <= 0))
             raise ParameterError(f"the phase grid must be strictly monotonic; it turns at index "
                                  f"{k + 1} (x = {grid[k + 1]:.6g})")
-        if interpolation not in INTERPOLATIONS:
+        if not isinstance(interpolation, str) or interpolation not in INTERPOLATIONS:
             raise ParameterError(f"interpolation must be one of {INTERPOLATIONS}, "
                                  f"got {interpolation!r}")
         self.phase_grid, self.values, self.interpolation = grid, vals, interpolation
@@ -183,7 +184,7 @@ class PhaseCoupling:
                  alpha_z: float | None = None, beta_z: float | None = None,
                  kappa: float | None = None, phase_system: Any = None,
                  interpolation: str = "cubic") -> None:
-        if mode not in MODES:
+        if not isinstance(mode, str) or mode not in MODES:
             raise ParameterError(f"mode must be one of {MODES}, got {mode!r}")
         vals = _finite(values, "values")
         if vals.ndim != 2:

@@ -180,7 +180,7 @@ class JoinResult:
         <= 6e-4 of the range, and the fit takes 5 ms instead of 18 ms (one BLAS thread).
         """
         n = self.trajectory.n_steps
-        if primitive not in PRIMITIVES:
+        if not isinstance(primitive, str) or primitive not in PRIMITIVES:
             raise ParameterError(f"to_dmp: primitive must be one of {PRIMITIVES}, "
                                  f"got {primitive!r}")
         if template is not None:

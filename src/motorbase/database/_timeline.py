@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core.trajectory import Trajectory
+from ..core.validation import check_sample_count
 from ..errors import ParameterError
 
 __all__ = ["GAP_SPEED_BAND", "Timeline", "layout_timeline"]
@@ -139,7 +140,8 @@ def layout_timeline(partial_paths: Sequence[Any], start: ArrayLike | None, goal:
         previous, prev_speed = points[-1], [speeds[i]]
     gaps.append(gap(previous, goal_v, prev_speed, forced=not paths))
     cursor += gaps[-1]
-    n = int(np.ceil(cursor / dt - 1e-9)) + 1
+    n = check_sample_count(float(np.ceil(cursor / dt - 1e-9)) + 1.0,
+                           f"a joined movement of {cursor:.4g} s at dt = {dt:g} s", minimum=0)
     return Timeline(tuple(paths), tuple(intervals), tuple(gaps), start_v, goal_v, dt, n)
 
 

@@ -22,7 +22,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike
 
-from ..core.trajectory import Trajectory
+from ..core.trajectory import Trajectory, as_trajectory
 from ..errors import ParameterError
 from ._join_result import (  # noqa: F401  (re-exported)
     FIT_SAMPLES_PER_BASIS,
@@ -241,8 +241,12 @@ def min_jerk_join(partial_paths: Sequence[Trajectory | tuple[ArrayLike, ArrayLik
         raise ParameterError(f"lam must be >= 0 (or inf for hard via points), got {lam!r}")
     timeline = layout_timeline(partial_paths, start, goal, dt, min_gap_steps, speed, speed_band)
     if timeline.n_samples < 8:
+        gap = float(np.linalg.norm(timeline.goal - timeline.start))
         raise ParameterError(f"the joined trajectory would have {timeline.n_samples} samples "
-                             f"at dt = {timeline.dt} s; at least 8 are needed -- use a smaller dt")
+                             f"at dt = {timeline.dt:g} s; at least 8 are needed: start and goal "
+                             f"lie {gap:.3g} apart, too close for a movement at the clips' "
+                             "speed -- move them apart, or use a finer sampling step (dt= here, "
+                             "'motorbase db build --dt' for a database)")
     unit = _time_scale(timeline, time_scale)
     if min_time_scale is not None:
         if not np.isfinite(min_time_scale) or min_time_scale < 0:
@@ -313,7 +317,7 @@ def jerk_cost(traj: Trajectory) -> float:
     traj : Trajectory
         Uniformly sampled, at least 4 samples.
     """
-    dt = traj.dt
+    dt = as_trajectory(traj).dt
     if dt is None or traj.n_steps < 4:
         raise ParameterError("jerk_cost needs a uniformly sampled trajectory of >= 4 samples, "
                              f"got T = {traj.n_steps}, dt = {dt}")

@@ -68,7 +68,7 @@ class StateScaler:
         velocity block; a block (or dimension) without spread gets ``sigma = 1``.
         """
         raw = np.asarray(raw, dtype=float)
-        if scaling not in SCALINGS:
+        if not isinstance(scaling, str) or scaling not in SCALINGS:
             raise ParameterError(f"scaling must be one of {SCALINGS}, got {scaling!r}")
         if raw.ndim != 2 or raw.shape[1] != 2 * n_position or raw.shape[0] < 1:
             raise ParameterError(

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..core.trajectory import Trajectory
+from ..core.validation import as_float, as_path
 from ..errors import ParameterError, SerializationError
 from . import _schema as sch
 from ._indexes import IndexTables, StoredIndex
@@ -94,7 +95,15 @@ class MotionStore(IndexTables):
 
     def __init__(self, path: str | Path = "motorbase.db", *, readonly: bool = False,
                  timeout: float = 30.0) -> None:
-        self.path = str(path)
+        self.path = str(as_path(path))
+        if self.path != ":memory:" and Path(self.path).is_dir():
+            raise SerializationError(f"{self.path}: is a folder; give the store's file name, "
+                                     f"e.g. {Path(self.path) / 'motorbase.db'}")
+        if not isinstance(readonly, (bool, np.bool_)):
+            raise ParameterError(f"readonly must be True or False, got {readonly!r:.60}")
+        timeout = as_float(timeout, "timeout")
+        if not 0.0 <= timeout < float("inf"):
+            raise ParameterError(f"timeout must be a finite number of seconds >= 0, got {timeout}")
         self.readonly = bool(readonly)
         self._depth = 0
         memory = self.path == ":memory:"
@@ -123,8 +132,12 @@ class MotionStore(IndexTables):
 
     # ------------------------------------------------------------ open / create
     def _check_header_bytes(self) -> None:
-        with open(self.path, "rb") as fh:
-            head = fh.read(len(sch.SQLITE_MAGIC))
+        try:
+            with open(self.path, "rb") as fh:
+                head = fh.read(len(sch.SQLITE_MAGIC))
+        except OSError as exc:
+            raise SerializationError(f"{self.path}: cannot read the store: "
+                                     f"{exc.strerror or exc}") from None
         if head != sch.SQLITE_MAGIC:
             raise SerializationError(
                 f"{self.path}: not a motorbase store (the file does not start with the SQLite "
@@ -187,7 +200,8 @@ class MotionStore(IndexTables):
     @property
     def schema_version(self) -> int:
         """The schema version of the open file."""
-        return int(self._conn.execute("PRAGMA user_version").fetchone()[0])
+        with self._errors("read the schema version"):
+            return int(self._conn.execute("PRAGMA user_version").fetchone()[0])
 
     @contextlib.contextmanager
     def _errors(self, action: str) -> Iterator[None]:
@@ -198,6 +212,12 @@ class MotionStore(IndexTables):
                 raise SerializationError(
                     f"{self.path}: {action}: the store is locked by another writer ({exc})"
                 ) from None
+            raise SerializationError(f"{self.path}: {action}: {exc}") from None
+        except sqlite3.ProgrammingError as exc:
+            if "closed" in str(exc):
+                raise SerializationError(
+                    f"{self.path}: {action}: the store is closed (used after its 'with' block "
+                    "or close()); open it again with MotionStore(path)") from None
             raise SerializationError(f"{self.path}: {action}: {exc}") from None
         except sqlite3.DatabaseError as exc:
             raise SerializationError(f"{self.path}: {action}: corrupted store ({exc})") from None

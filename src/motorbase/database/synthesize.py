@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..core.trajectory import Trajectory
+from ..core.trajectory import Trajectory, as_trajectory
 from ..errors import ParameterError
 from ..primitives.dmp import DMP
 from ..primitives.modified_dmp import ModifiedDMP
@@ -104,7 +104,7 @@ def node_durations(tree: MotionTree, level: int, dt: float, rule: str = "dwell")
     ``T = sum_c n_c^2 / sum_c n_c dt`` with ``n_c`` the frames of clip c in the node -- the
     same for a node one clip crosses, but not shortened by a few stray frames of other clips.
     """
-    if rule not in DURATION_RULES:
+    if not isinstance(rule, str) or rule not in DURATION_RULES:
         raise ParameterError(f"duration_rule must be one of {DURATION_RULES}, got {rule!r}")
     if rule == "clips":
         return tree.node_duration(dt)
@@ -249,7 +249,7 @@ def clip_duration(index: SearchIndex) -> float:
 
 def peak_jerk(traj: Trajectory) -> float:
     """``max_k |Delta^3 y_k| / dt^3`` over a uniformly sampled trajectory (units / s^3)."""
-    dt = traj.dt
+    dt = as_trajectory(traj).dt
     if dt is None or traj.n_steps < 4:
         raise ParameterError("peak_jerk needs a uniformly sampled trajectory of >= 4 samples")
     return float(np.max(np.linalg.norm(np.diff(traj.y, 3, axis=0), axis=1)) / dt**3)

@@ -179,7 +179,7 @@ class MotionTree:
         n, s = x.shape
         clip, fidx, pos = _check_frame_arrays(n, clip_ids, frame_index, positions, x)
         min_frames = 2 * s if min_frames is None else int(min_frames)
-        if split not in SPLITS:
+        if not isinstance(split, str) or split not in SPLITS:
             raise ParameterError(f"split must be one of {SPLITS}, got {split!r}")
         if min_frames < 2 or int(max_depth) < 0 or not epsilon >= 0 or not regularization >= 0:
             raise ParameterError(

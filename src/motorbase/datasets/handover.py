@@ -177,9 +177,9 @@ def make_recording(obj: str = "cup", action: str = "handover", *, rng: np.random
         ``passer.y`` (T, 12): shoulder, elbow, hand, object xyz; ``receiver.y`` (T, 8):
         :data:`RECEIVER_COLUMNS`.
     """
-    if obj not in OBJECTS:
+    if not isinstance(obj, str) or obj not in OBJECTS:
         raise ParameterError(f"unknown object {obj!r}; known objects: {sorted(OBJECTS)}")
-    if action not in ACTIONS:
+    if not isinstance(action, str) or action not in ACTIONS:
         raise ParameterError(f"unknown action {action!r}; known actions: {list(ACTIONS)}")
     if not (np.isfinite(dt) and 0 < dt <= 0.05) or not (np.isfinite(noise_m) and noise_m >= 0):
         raise ParameterError(f"need 0 < dt <= 0.05 s and noise_m >= 0, got {dt}, {noise_m}")

@@ -22,14 +22,15 @@ use :mod:`motorbase.core` only.
 
 from __future__ import annotations
 
-import csv
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..core.csvfile import TIME_NAMES, read_csv_table, time_column_index
 from ..core.trajectory import Trajectory
+from ..core.validation import as_path
 from ..errors import DatasetError, MissingExtraError, SerializationError, TrajectoryError
 from ._rosbag import JOINT_STATE, POSE_STAMPED
 
@@ -46,7 +47,6 @@ __all__ = [
     "rosbag_topics",
 ]
 
-_TIME_NAMES = ("t", "time", "times", "timestamp", "time_s")
 
 
 def _finite(path: Path, values: np.ndarray, names: Sequence[str], what: str = "row") -> None:
@@ -69,7 +69,7 @@ def _trajectory(path: Path, t: np.ndarray, y: np.ndarray, meta: dict[str, Any],
 def read_npz(path: str | Path) -> Trajectory:
     """Read an ``.npz`` written by ``Trajectory.to_npz``, or any NPZ with arrays ``t`` (T,)
     and ``y`` (T, D), or ``y`` and a scalar ``dt`` (s). Never unpickles."""
-    path = Path(path)
+    path = Path(as_path(path))
     try:
         with np.load(path, allow_pickle=False) as data:
             keys = set(data.files)
@@ -98,38 +98,22 @@ def read_csv(path: str | Path, *, time_column: str | int | None = "auto",
     Parameters
     ----------
     time_column : str, int, None or "auto"
-        Column holding time in seconds. ``"auto"``: a header named ``t``/``time``/
-        ``timestamp`` (case-insensitive), else the first column. ``None``: no time column,
-        then ``dt`` (s) gives the times ``0, dt, 2 dt ...``.
+        Column holding time in seconds. ``"auto"``: the one CSV rule of
+        :mod:`motorbase.core.csvfile` (a header named ``t``/``time``/``times``/``timestamp``/
+        ``time_s``, case-insensitive, else the first column), except that with ``dt`` given
+        and no column named like time there is no time column. ``None``: no time column, then
+        ``dt`` (s) gives the times ``0, dt, 2 dt ...``.
     columns : sequence of str or int, optional
         Value columns to keep (names need a header row); default all but the time column.
     """
-    path = Path(path)
-    try:
-        rows = [r for r in csv.reader(path.read_text().splitlines(), delimiter=delimiter)
-                if r and any(c.strip() for c in r)]
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DatasetError(f"{path}: cannot read CSV: {exc}") from None
-    header = None
-    if rows and not _numeric_row(rows[0]):
-        header, rows = [c.strip() for c in rows[0]], rows[1:]
-    if not rows:
-        raise DatasetError(f"{path}: the CSV holds no data rows")
-    width = len(rows[0])
-    names = header or [str(i) for i in range(width)]
-    for i, r in enumerate(rows):
-        if len(r) != width:
-            raise DatasetError(f"{path}: data row {i} has {len(r)} columns, expected {width}")
-    try:
-        data = np.array([[float(c) for c in r] for r in rows])
-    except ValueError as exc:
-        raise DatasetError(f"{path}: non-numeric value in a data row: {exc}") from None
+    path = Path(as_path(path))
+    table = read_csv_table(path, delimiter=delimiter, error=DatasetError)
+    data, names, header, width = table.data, table.names, table.header, table.data.shape[1]
     tcol = _time_column(path, time_column, names, header, dt)
     keep = [i for i in range(width) if i != tcol] if columns is None else \
         [_column(path, c, names, header) for c in columns]
     if not keep:
         raise DatasetError(f"{path}: no value columns besides the time column")
-    _finite(path, data, names, "data row")
     if tcol is None:
         if dt is None or not dt > 0:
             raise DatasetError(f"{path}: without a time column pass dt > 0 (s), got {dt!r}")
@@ -139,14 +123,6 @@ def read_csv(path: str | Path, *, time_column: str | int | None = "auto",
     meta = {"name": path.stem, "source": str(path), "units": units,
             "columns": [names[i] for i in keep]}
     return _trajectory(path, t, data[:, keep], meta)
-
-
-def _numeric_row(row: Sequence[str]) -> bool:
-    try:
-        [float(c) for c in row]
-    except ValueError:
-        return False
-    return True
 
 
 def _column(path: Path, col: str | int, names: list[str], header: list[str] | None) -> int:
@@ -164,11 +140,10 @@ def _time_column(path: Path, time_column: Any, names: list[str], header: list[st
     if time_column is None:
         return None
     if time_column == "auto":
-        if header is not None:
-            for i, name in enumerate(header):
-                if name.lower() in _TIME_NAMES:
-                    return i
-        return None if dt is not None else 0
+        if dt is not None and (header is None or not any(
+                n.strip().lower() in TIME_NAMES for n in header)):
+            return None          # "auto" with dt and no named time column: no time column
+        return time_column_index(header)
     return _column(path, time_column, names, header)
 
 
@@ -182,6 +157,9 @@ def read_lasa(shapes: Sequence[str] | None = None) -> list[Trajectory]:
     """
     from . import lasa
 
+    if shapes is not None and (isinstance(shapes, (str, bytes)) or not np.iterable(shapes)
+                               or not all(isinstance(s, str) for s in shapes)):
+        raise DatasetError(f"shapes must be a list of LASA shape names, got {shapes!r:.60}")
     names = lasa.shape_names() if shapes is None else list(shapes)
     return [traj for name in names for traj in lasa.load_shape(name)]
 
@@ -192,7 +170,9 @@ def read_c3d(path: str | Path, *, markers: Sequence[str] | None = None,
     """Marker trajectories of a C3D file (read with ``ezc3d``): ``y`` shape (T, 3 K).
 
     Columns are ``x, y, z`` of each selected marker (default all, file order), in the file's
-    ``POINT:UNITS``; times ``0, 1/rate, ...`` s from ``POINT:RATE``.
+    ``POINT:UNITS`` (``meta["units"]``; when the file leaves it empty, as ezc3d does by default,
+    the C3D default ``"mm"`` is used and ``meta["units_note"]`` says so); times
+    ``0, 1/rate, ...`` s from ``POINT:RATE``.
 
     Parameters
     ----------
@@ -206,18 +186,22 @@ def read_c3d(path: str | Path, *, markers: Sequence[str] | None = None,
         import ezc3d
     except ImportError:
         raise MissingExtraError("ezc3d", "io", "reading C3D motion capture files") from None
-    path = Path(path)
-    if missing not in ("error", "interpolate"):
+    path = Path(as_path(path))
+    if not isinstance(missing, str) or missing not in ("error", "interpolate"):
         raise DatasetError(f"missing must be 'error' or 'interpolate', got {missing!r}")
     try:
         c3d = ezc3d.c3d(str(path))
         point = c3d["parameters"]["POINT"]
         labels = [str(s).strip() for s in point["LABELS"]["value"]]
         rate = float(np.asarray(point["RATE"]["value"]).ravel()[0])
-        units = str(point["UNITS"]["value"][0]).strip() if "UNITS" in point else ""
+        units_value = list(point["UNITS"]["value"]) if "UNITS" in point else []
         pts = np.asarray(c3d["data"]["points"], dtype=float)[:3]  # (3, M, T)
     except (RuntimeError, KeyError, IndexError, ValueError, OSError) as exc:
         raise DatasetError(f"{path}: cannot read C3D: {exc!r}") from None
+    units = str(units_value[0]).strip() if units_value else ""
+    units_note = None
+    if not units:            # the C3D default (and ezc3d's when writing): millimetres
+        units, units_note = "mm", "POINT:UNITS empty or absent in the file: the C3D default mm"
     chosen = list(range(len(labels))) if markers is None else [
         _marker(path, m, labels) for m in markers]
     if not chosen or not rate > 0:
@@ -230,6 +214,8 @@ def read_c3d(path: str | Path, *, markers: Sequence[str] | None = None,
     _finite(path, y, names, "frame")
     meta = {"name": path.stem, "source": str(path), "units": units, "columns": names,
             "markers": [labels[m] for m in chosen], "rate_hz": rate}
+    if units_note:
+        meta["units_note"] = units_note
     return _trajectory(path, np.arange(y.shape[0]) / rate, y, meta)
 
 
@@ -264,7 +250,7 @@ def read_bvh(path: str | Path, *, output: str = "channels", unwrap: bool = True)
     """
     from ._bvh import forward_kinematics, parse_bvh
 
-    path = Path(path)
+    path = Path(as_path(path))
     try:
         joints, dt, motion = parse_bvh(path.read_text())
     except (OSError, UnicodeDecodeError, ValueError) as exc:
@@ -304,7 +290,7 @@ def _anyreader(path: Path) -> Any:
 
 def rosbag_topics(path: str | Path) -> list[tuple[str, str, int]]:
     """``(topic, message type, message count)`` of every topic of a ROS 1 or ROS 2 bag."""
-    path = Path(path)
+    path = Path(as_path(path))
     try:
         with _anyreader(path) as reader:
             return [(name, info.msgtype or "", int(info.msgcount))
@@ -335,8 +321,8 @@ def read_rosbag(path: str | Path, topic: str | None = None, *,
     """
     from ._rosbag import collect_messages
 
-    path = Path(path)
-    if time not in ("header", "log"):
+    path = Path(as_path(path))
+    if not isinstance(time, str) or time not in ("header", "log"):
         raise DatasetError(f"time must be 'header' or 'log', got {time!r}")
     try:
         with _anyreader(path) as reader:
@@ -354,7 +340,7 @@ def read_any(path: str | Path, **options: Any) -> list[Trajectory]:
     ``.npz``, ``.csv``, ``.c3d``, ``.bvh``, ``.bag``, ``.mcap``/``.db3`` or a folder with
     ``metadata.yaml`` (ROS 2 bag). ``options`` go to that reader.
     """
-    path = Path(path)
+    path = Path(as_path(path))
     suffix = path.suffix.lower()
     readers = {".npz": read_npz, ".csv": read_csv, ".c3d": read_c3d, ".bvh": read_bvh,
                ".bag": read_rosbag, ".mcap": read_rosbag, ".db3": read_rosbag}

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
-from ..core.validation import as_positive
+from ..core.validation import as_float, as_int, as_positive, check_sample_count
 
 __all__ = ["minimum_jerk", "sinusoid", "workload_a_demo", "add_noise", "uniform_grid"]
 
@@ -61,6 +61,7 @@ def uniform_grid(duration: float, dt: float) -> np.ndarray:
     duration = as_positive(duration, "duration")
     dt = as_positive(dt, "dt")
     steps = duration / dt
+    check_sample_count(steps + 1.0, f"duration = {duration:g} s with dt = {dt:g} s")
     n = round(steps)
     if n < 1 or abs(steps - n) > _GRID_RTOL * max(steps, 1.0):
         lo, hi = max(int(np.floor(steps)), 1) * dt, int(np.ceil(steps)) * dt
@@ -129,7 +130,7 @@ def sinusoid(amplitude: ArrayLike, frequency: float, duration: float, dt: float,
     """
     amp, off, ph = _broadcast(amplitude=_vector(amplitude, "amplitude"),
                               offset=_vector(offset, "offset"), phase=_vector(phase, "phase"))
-    omega = 2.0 * np.pi * as_positive(frequency, "frequency")
+    omega = 2.0 * np.pi * np.float64(as_positive(frequency, "frequency"))
     t = uniform_grid(duration, dt)
     arg = omega * t[:, None] + ph
     y = off + amp * np.sin(arg)
@@ -175,7 +176,8 @@ def workload_a_demo(n_steps: int = 1000, dt: float = 1e-3, n_dims: int = 7,
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
             raise ParameterError(f"{name} must be an integer >= {low}, got {value!r}")
     dt = as_positive(dt, "dt")
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(as_int(seed, "seed", 0))
+    check_sample_count(n_steps, "n_steps")
     t = np.arange(n_steps) * dt
     span = t[-1]
     s = t / span
@@ -213,9 +215,9 @@ def add_noise(traj: Trajectory, std: float, seed: int = 0) -> Trajectory:
     """
     if not isinstance(traj, Trajectory):
         raise ParameterError(f"add_noise expects a Trajectory, got {type(traj).__name__}")
-    std = float(std)
+    std = as_float(std, "std")
     if not np.isfinite(std) or std < 0.0:
         raise ParameterError(f"std must be >= 0 and finite, got {std!r}")
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(as_int(seed, "seed", 0))
     y = traj.y + rng.normal(scale=std, size=traj.y.shape)
     return Trajectory(traj.t, y, meta={**traj.meta, "noise_std": std, "noise_seed": int(seed)})

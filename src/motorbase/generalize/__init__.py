@@ -94,11 +94,13 @@ class Generalizer:
                  bandwidth: float | ArrayLike | None = None, ridge: float = 1e-8,
                  primitive: DMP | None = None, gpr_kernel: Any = None, n_restarts: int = 0,
                  random_state: int = 0, degree: int = 1) -> None:
-        if method not in METHODS:
+        if not isinstance(method, str) or method not in METHODS:
             raise ParameterError(f"method must be one of {METHODS}, got {method!r}")
-        if isinstance(n_samples, bool) or int(n_samples) != n_samples or n_samples < 4:
+        if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) \
+                or n_samples < 4:
             raise ParameterError(f"n_samples must be an integer >= 4, got {n_samples!r}")
-        if isinstance(degree, bool) or degree not in (1, 2):
+        if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) \
+                or degree not in (1, 2):
             raise ParameterError(f"degree must be 1 (local linear) or 2 (local quadratic), "
                                  f"got {degree!r}")
         self.method = method

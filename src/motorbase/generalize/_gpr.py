@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core.validation import as_float
 from ..errors import MissingExtraError
 
 __all__ = ["GaussianProcessOutputs"]
@@ -54,7 +55,7 @@ class GaussianProcessOutputs:
                  n_restarts: int = 0, random_state: int = 0) -> None:
         self.length_scale = np.asarray(length_scale, dtype=float)
         self.kernel = kernel
-        self.noise_level = float(noise_level)
+        self.noise_level = as_float(noise_level, "noise_level")
         self.n_restarts = int(n_restarts)
         self.random_state = random_state
 

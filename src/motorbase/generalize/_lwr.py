@@ -49,6 +49,8 @@ import itertools
 
 import numpy as np
 
+from ..core.trajectory import as_finite_array
+from ..core.validation import as_float
 from ..errors import ParameterError
 
 __all__ = ["BANDWIDTH_FACTORS", "MAX_GRID", "LocallyWeightedRegression", "default_bandwidth"]
@@ -67,6 +69,9 @@ def default_bandwidth(queries: np.ndarray) -> np.ndarray:
     On a grid this is the grid spacing; a dimension with a single value gets 1. It is the
     reference spacing ``h`` of :class:`LocallyWeightedRegression`.
     """
+    queries = as_finite_array(queries, "queries")
+    if queries.ndim != 2 or queries.shape[0] < 1 or queries.shape[1] < 1:
+        raise ParameterError(f"queries must have shape (K, m), got {queries.shape}")
     sigma = np.ones(queries.shape[1])
     for l in range(queries.shape[1]):
         values = queries[:, l]
@@ -158,10 +163,11 @@ class LocallyWeightedRegression:
     def __init__(self, bandwidth: float | np.ndarray | None = None, ridge: float = 1e-8,
                  degree: int = 1, output_scale: np.ndarray | None = None) -> None:
         self.bandwidth = bandwidth
-        self.ridge = float(ridge)
+        self.ridge = as_float(ridge, "ridge")
         if not np.isfinite(self.ridge) or self.ridge < 0:
             raise ParameterError(f"ridge must be >= 0, got {ridge!r}")
-        if isinstance(degree, bool) or degree not in (1, 2):
+        if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) \
+                or degree not in (1, 2):
             raise ParameterError(f"degree must be 1 (local linear) or 2 (local quadratic), "
                                  f"got {degree!r}")
         self.degree = int(degree)

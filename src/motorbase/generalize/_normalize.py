@@ -16,6 +16,7 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
 from ..core.trajectory import Trajectory
+from ..core.validation import check_sample_count
 from ..errors import ParameterError, TrajectoryError
 
 __all__ = ["as_trajectory", "lwr_output_scale", "normalize_examples", "outputs_to_trajectory"]
@@ -48,8 +49,13 @@ def normalize_examples(examples: Sequence[Any], n_samples: int) -> tuple[np.ndar
     n_samples : int
         M, the number of normalised instants (>= 2).
     """
-    if isinstance(n_samples, bool) or int(n_samples) != n_samples or n_samples < 2:
-        raise ParameterError(f"n_samples must be an integer >= 2, got {n_samples!r}")
+    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) \
+            or n_samples < 2:
+        raise ParameterError(f"n_samples must be an integer >= 2, got {n_samples!r:.60}")
+    check_sample_count(n_samples, "n_samples")
+    if isinstance(examples, (str, bytes, Trajectory)) or not np.iterable(examples):
+        raise ParameterError(f"examples must be a sequence of Trajectory objects or fitted "
+                             f"primitives, got {type(examples).__name__}")
     trajs = [as_trajectory(e, i) for i, e in enumerate(examples)]
     if not trajs:
         raise ParameterError("at least one example is needed")

@@ -44,6 +44,7 @@ from numpy.typing import ArrayLike
 from ..core.serialization import array_from_json, check_header, read_json, write_json_atomic
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, SerializationError
+from ..core.validation import n_samples
 from ._base import as_positive, as_vector
 from ._moving_target import (
     ModifiedDMPRunner,
@@ -148,7 +149,7 @@ class JoinedModifiedDMP:
         dt = self.segments[0].dt_ if dt is None else as_positive(dt, "dt")
         total = float(np.sum(taus)) if duration is None else as_positive(duration, "duration")
         starts = junction_steps(taus, dt)
-        return taus, starts, dt, int(np.floor(total / dt + 1e-9))
+        return taus, starts, dt, n_samples(total, dt, "the total duration") - 1
 
     def _simulate(self, taus, starts, dt, n, y0, yd0, goals):
         r0s, scales = target_starts(self.segments, taus, starts, dt, y0, goals)

@@ -129,7 +129,7 @@ GATINGS = (None, "last", "each")
 
 def check_gating(gating: str | None) -> str | None:
     """``gating`` if it is one of ``GATINGS``, else ``ParameterError``."""
-    if gating not in GATINGS:
+    if (gating is not None and not isinstance(gating, str)) or gating not in GATINGS:
         raise ParameterError(f"gating must be one of {GATINGS}, got {gating!r}")
     return gating
 

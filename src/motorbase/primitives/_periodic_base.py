@@ -17,6 +17,7 @@ from ..core.lti import HOLDS
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
+from ..core.validation import as_float, n_samples as grid_samples
 from ._base import SpringDamperPrimitive, as_positive, as_vector
 from ._fitting import ridge_factor, solve_factored
 from ._periodic_runner import PeriodicRunner, Start, _PeriodicSource
@@ -32,10 +33,10 @@ class _PeriodicPrimitive(SpringDamperPrimitive):
         self.alpha_z = as_positive(alpha_z, "alpha_z")
         self.beta_z = None if beta_z is None else as_positive(beta_z, "beta_z")
         self.alpha_g = None if alpha_g is None else as_positive(alpha_g, "alpha_g")
-        self.ridge = float(ridge)
+        self.ridge = as_float(ridge, "ridge")
         if not np.isfinite(self.ridge) or self.ridge < 0:
             raise ParameterError(f"ridge must be >= 0, got {ridge!r}")
-        if hold not in HOLDS:
+        if not isinstance(hold, str) or hold not in HOLDS:
             raise ParameterError(f"hold must be one of {HOLDS}, got {hold!r}")
         self.hold = hold
 
@@ -149,9 +150,9 @@ class _PeriodicPrimitive(SpringDamperPrimitive):
         return y0, yd0, goal, tau, amp, dt
 
     def _n_steps(self, tau: float, dt: float, duration: float | None) -> int:
-        duration = self.duration_ * tau / self.tau_ if duration is None else \
-            as_positive(duration, "duration")
-        return int(np.floor(duration / dt + 1e-9)) + 1
+        if duration is None:
+            return grid_samples(self.duration_ * tau / self.tau_, dt, "the cycle duration at this tau")
+        return grid_samples(as_positive(duration, "duration"), dt)
 
     def _execute(self, y0, yd0, goal, tau, amplitude, dt, duration, coupling,
                  start: Start | None) -> Trajectory:

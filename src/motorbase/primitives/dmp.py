@@ -46,6 +46,7 @@ from ..core.phase import ExponentialPhase
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
+from ..core.validation import as_float, n_samples
 from ._base import SpringDamperPrimitive, as_positive
 from ._fitting import cached_design, clear_caches, position_design, ridge_factor, solve_factored
 
@@ -118,19 +119,19 @@ class DMP(SpringDamperPrimitive):
         self.n_basis = int(n_basis)
         self.alpha_z = as_positive(alpha_z, "alpha_z")
         self.beta_z = None if beta_z is None else as_positive(beta_z, "beta_z")
-        self.x_end = float(x_end)
+        self.x_end = as_float(x_end, "x_end")
         if not 0.0 < self.x_end < 1.0:
             raise ParameterError(f"x_end must lie in (0, 1), got {x_end!r}")
         for name, value, allowed in (("width_rule", width_rule, WIDTH_RULES),
                                      ("scaling", scaling, SCALINGS),
                                      ("fit_method", fit_method, FIT_METHODS),
                                      ("hold", hold, HOLDS)):
-            if value not in allowed:
+            if not isinstance(value, str) or value not in allowed:
                 raise ParameterError(f"{name} must be one of {allowed}, got {value!r}")
         self.width_rule = width_rule
         self.scaling = scaling
         self.fit_method = fit_method
-        self.ridge = float(ridge)
+        self.ridge = as_float(ridge, "ridge")
         if not np.isfinite(self.ridge) or self.ridge < 0:
             raise ParameterError(f"ridge must be >= 0, got {ridge!r}")
         self.hold = hold
@@ -138,7 +139,7 @@ class DMP(SpringDamperPrimitive):
     @classmethod
     def preset(cls, name: str, **overrides: Any) -> "DMP":
         """A DMP with a named constant set (``PRESETS``: "ijspeert", "jsi") and overrides."""
-        if name not in PRESETS:
+        if not isinstance(name, str) or name not in PRESETS:
             raise ParameterError(f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")
         return cls(**{**PRESETS[name], **overrides})
 
@@ -328,8 +329,9 @@ class DMP(SpringDamperPrimitive):
 
     # -------------------------------------------------------------- execution
     def _n_steps(self, tau: float, dt: float, duration: float | None) -> int:
-        duration = tau if duration is None else as_positive(duration, "duration")
-        return int(np.floor(duration / dt + 1e-9)) + 1
+        if duration is None:
+            return n_samples(tau, dt, "tau")
+        return n_samples(as_positive(duration, "duration"), dt)
 
     def rollout(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
                 goal: ArrayLike | None = None, tau: float | None = None, dt: float | None = None,

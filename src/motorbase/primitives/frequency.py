@@ -25,6 +25,7 @@ from scipy.optimize import minimize_scalar
 
 from ..core.trajectory import Trajectory, as_finite_array
 from ..errors import ParameterError, TrajectoryError
+from ..core.validation import as_float
 from ._base import as_positive
 
 __all__ = ["PeriodEstimate", "estimate_period", "transient_end", "AdaptiveFrequencyOscillator",
@@ -118,6 +119,16 @@ def estimate_period(traj_or_t: Trajectory | ArrayLike, y: ArrayLike | None = Non
         NaN/inf samples, a constant signal, a signal too short for ``min_periods`` periods of
         its dominant component, or no periodicity (quality below ``min_quality``).
     """
+    min_periods = as_positive(min_periods, "min_periods")
+    if min_periods < 1.0:
+        raise ParameterError(f"min_periods must be >= 1 (the signal must hold at least one "
+                             f"period), got {min_periods:g}")
+    if isinstance(n_harmonics, bool) or not isinstance(n_harmonics, (int, np.integer)) \
+            or n_harmonics < 1:
+        raise ParameterError(f"n_harmonics must be an integer >= 1, got {n_harmonics!r}")
+    min_quality = float(min_quality)
+    if not 0.0 <= min_quality <= 1.0:
+        raise ParameterError(f"min_quality must lie in [0, 1], got {min_quality:g}")
     t, y = _signal(traj_or_t, y)
     n, duration = t.shape[0], float(t[-1])
     dt = duration / (n - 1)
@@ -290,6 +301,9 @@ class AdaptiveFrequencyOscillator:
             raise ParameterError(f"n_harmonics must be an integer >= 1, got {n_harmonics!r}")
         if not isinstance(substeps, (int, np.integer)) or substeps < 1:
             raise ParameterError(f"substeps must be an integer >= 1, got {substeps!r}")
+        if n_harmonics > 64 or substeps > 1000:
+            raise ParameterError(f"n_harmonics <= 64 and substeps <= 1000 are supported, got "
+                                 f"{n_harmonics} and {substeps}")
         self.n_harmonics, self.substeps = int(n_harmonics), int(substeps)
         self.kappa = as_positive(kappa, "kappa")
         self.zeta = as_positive(zeta, "zeta")
@@ -312,9 +326,12 @@ class AdaptiveFrequencyOscillator:
 
     def update(self, value: float, dt: float) -> tuple[float, float]:
         """Feed one sample held for ``dt`` s; return ``(phase (rad, unwrapped), frequency (Hz))``."""
-        value = float(value)
+        value, dt = float(value), float(dt)
         if not math.isfinite(value):
             raise TrajectoryError(f"the tracked signal has a non-finite sample {value!r}")
+        if not 0.0 < dt < math.inf:
+            raise ParameterError(f"dt must be a positive finite sample time (s), got {dt!r}; "
+                                 "samples must arrive in increasing time")
         if self._mean is None:
             self._mean = value
         h = dt / self.substeps
@@ -352,6 +369,7 @@ class AdaptiveFrequencyOscillator:
         y = as_finite_array(y, "y", ndim=1)
         if t.shape != y.shape or t.size < 2:
             raise TrajectoryError(f"t and y must be equal 1-D shapes (>= 2), got {t.shape}, {y.shape}")
+        _increasing(t, "t")
         dts = np.diff(t, prepend=t[0] - (t[1] - t[0]))
         out = np.empty((3, t.size))
         for j in range(t.size):
@@ -360,14 +378,34 @@ class AdaptiveFrequencyOscillator:
         return OscillatorTrace(t, out[0], out[1], out[2])
 
 
+def _increasing(t: np.ndarray, name: str) -> None:
+    steps = np.diff(t)
+    if np.any(steps <= 0.0):
+        i = int(np.argmax(steps <= 0.0))
+        raise TrajectoryError(f"{name} must be strictly increasing; {name}[{i + 1}] = "
+                              f"{float(t[i + 1]):g} s is not after {name}[{i}] = {float(t[i]):g} s")
+
+
 def lock_in_time(t: ArrayLike, estimate: ArrayLike, reference: ArrayLike, tol: float = 0.01,
                  t_start: float | None = None) -> float:
     """Time (s after ``t_start``) from which ``|estimate - reference| <= tol |reference|`` holds
     for every later sample; ``inf`` if it never does. ``reference`` scalar or shape (T,)."""
-    t = np.asarray(t, dtype=float)
-    est = np.asarray(estimate, dtype=float)
-    ref = np.broadcast_to(np.asarray(reference, dtype=float), est.shape)
-    t_start = float(t[0]) if t_start is None else float(t_start)
+    t = as_finite_array(t, "t", ndim=1)
+    est = as_finite_array(estimate, "estimate", ndim=1)
+    if t.size < 1 or est.shape != t.shape:
+        raise ParameterError(f"t and estimate must be 1-D of the same length (>= 1), got "
+                             f"shapes {t.shape} and {est.shape}")
+    reference = as_finite_array(reference, "reference")
+    if reference.shape not in ((), t.shape):
+        raise ParameterError(f"reference must be a scalar or of shape {t.shape}, got "
+                             f"{reference.shape}")
+    ref = np.broadcast_to(reference, est.shape)
+    tol = as_float(tol, "tol")
+    if not 0.0 <= tol < math.inf:
+        raise ParameterError(f"tol must be a finite relative tolerance >= 0, got {tol:g}")
+    t_start = float(t[0]) if t_start is None else as_float(t_start, "t_start")
+    if not math.isfinite(t_start):
+        raise ParameterError(f"t_start must be finite, got {t_start:g}")
     after = t >= t_start
     bad = after & ~(np.abs(est - ref) <= tol * np.abs(ref))
     if not bad.any():
@@ -381,7 +419,10 @@ def fundamental_phase(values: ArrayLike) -> np.ndarray:
 
     ``values`` shape (M, ...) over one period; returns shape (...).
     """
-    v = np.asarray(values, dtype=float)
+    v = as_finite_array(values, "values")
+    if v.ndim < 1 or v.shape[0] < 3:
+        raise TrajectoryError(f"values must hold at least 3 samples of one period along axis 0, "
+                              f"got shape {v.shape}")
     phi = 2.0 * np.pi * np.arange(v.shape[0]) / v.shape[0]
     c1 = np.tensordot(np.exp(-1j * phi), v, axes=(0, 0))   # = (M/2) A exp(-i theta)
     return -np.angle(c1)
@@ -410,6 +451,14 @@ def drive(primitive: Any, t: ArrayLike, signal: ArrayLike, oscillator: AdaptiveF
     """
     t = as_finite_array(t, "t", ndim=1)
     signal = as_finite_array(signal, "signal", ndim=1)
+    if t.size < 2 or signal.shape != t.shape:
+        raise TrajectoryError(f"t and signal must be 1-D of the same length (>= 2), got shapes "
+                              f"{t.shape} and {signal.shape}")
+    _increasing(t, "t")
+    n_dims = primitive.n_dims_
+    if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or not 0 <= dim < n_dims:
+        raise ParameterError(f"dim must be an integer in 0..{n_dims - 1} (the primitive has "
+                             f"{n_dims} dimensions), got {dim!r}")
     osc = oscillator or AdaptiveFrequencyOscillator(frequency0=1.0 / primitive.period_)
     cycle = primitive.cycle()
     theta = float(fundamental_phase(cycle.y[:-1, dim]))

@@ -48,6 +48,7 @@ from ..core.phase import LinearPhase, SigmoidGate
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
+from ..core.validation import as_float, n_samples
 from ._base import SpringDamperPrimitive, as_positive
 from ._moving_target import (
     ExponentialTarget,
@@ -152,14 +153,15 @@ class ModifiedDMP(SpringDamperPrimitive):
                                      ("scaling", scaling, MODIFIED_SCALINGS),
                                      ("fit_method", fit_method, MODIFIED_FIT_METHODS),
                                      ("hold", hold, HOLDS)):
-            if value not in allowed:
+            if not isinstance(value, str) or value not in allowed:
                 raise ParameterError(f"ModifiedDMP: {name} must be one of {allowed}, "
                                      f"got {value!r}")
             setattr(self, name, value)
         if self.ramp_fraction > 1.0:
             raise ParameterError(f"ramp_fraction must lie in (0, 1], got {ramp_fraction!r}")
-        self.sigmoid_center, self.gate_end, self.ridge = (float(sigmoid_center), float(gate_end),
-                                                          float(ridge))
+        self.sigmoid_center, self.gate_end, self.ridge = (
+            as_float(sigmoid_center, "sigmoid_center"), as_float(gate_end, "gate_end"),
+            as_float(ridge, "ridge"))
         if not np.isfinite(self.sigmoid_center):
             raise ParameterError(f"sigmoid_center must be finite, got {sigmoid_center!r}")
         SigmoidGate.from_end_value(self.gate_end, self.gate_headroom)  # gate_end in (0, 1)
@@ -328,8 +330,9 @@ class ModifiedDMP(SpringDamperPrimitive):
     # -------------------------------------------------------------------- execution
     @staticmethod
     def _n_steps(tau: float, dt: float, duration: float | None) -> int:
-        duration = tau if duration is None else as_positive(duration, "duration")
-        return int(np.floor(duration / dt + 1e-9)) + 1
+        if duration is None:
+            return n_samples(tau, dt, "tau")
+        return n_samples(as_positive(duration, "duration"), dt)
 
     def rollout(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
                 goal: ArrayLike | None = None, tau: float | None = None,

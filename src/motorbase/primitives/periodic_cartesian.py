@@ -103,9 +103,12 @@ class PeriodicCartesianDMP(Primitive):
     _fitted_attr = "primitive_"
 
     def __init__(self, kind: str = "rhythmic", primitive_params: dict[str, Any] | None = None) -> None:
-        if kind not in PERIODIC_KINDS:
+        if not isinstance(kind, str) or kind not in PERIODIC_KINDS:
             raise ParameterError(f"kind must be one of {sorted(PERIODIC_KINDS)}, got {kind!r}")
         self.kind = kind
+        if primitive_params is not None and not isinstance(primitive_params, dict):
+            raise ParameterError(f"primitive_params must be a dict of {kind} hyper-parameters, got "
+                                 f"{type(primitive_params).__name__}")
         self.primitive_params = dict(primitive_params or {})
         PERIODIC_KINDS[kind](**self.primitive_params)      # validate early
 

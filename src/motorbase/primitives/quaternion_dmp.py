@@ -66,6 +66,7 @@ from ..core.quaternion import (
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
+from ..core.validation import n_samples
 from ._base import Primitive, as_positive, as_vector
 from ._quaternion_integrator import _chart_rollout, chart_step, chart_step_constants
 from ._quaternion_runner import QuaternionDMPRunner
@@ -143,7 +144,7 @@ class QuaternionDMP(Primitive):
                  refine: int = 3, unit_tol: float = 1e-3) -> None:
         for name, value, allowed in (("scaling", scaling, QUATERNION_SCALINGS),
                                      ("fit_method", fit_method, QUATERNION_FIT_METHODS)):
-            if value not in allowed:
+            if not isinstance(value, str) or value not in allowed:
                 raise ParameterError(f"{name} must be one of {allowed}, got {value!r}")
         if isinstance(refine, bool) or not isinstance(refine, (int, np.integer)) or refine < 0:
             raise ParameterError(f"refine must be an integer >= 0, got {refine!r}")
@@ -158,7 +159,7 @@ class QuaternionDMP(Primitive):
     @classmethod
     def preset(cls, name: str, **overrides: Any) -> QuaternionDMP:
         """A QuaternionDMP with the constants of a DMP preset ("ijspeert", "jsi")."""
-        if name not in QUATERNION_PRESETS:
+        if not isinstance(name, str) or name not in QUATERNION_PRESETS:
             raise ParameterError(f"unknown preset {name!r}; choose one of {sorted(QUATERNION_PRESETS)}")
         return cls(**{**QUATERNION_PRESETS[name], **overrides})
 
@@ -284,8 +285,9 @@ class QuaternionDMP(Primitive):
         return q0, omega0, goal, tau, dt
 
     def _n_steps(self, tau: float, dt: float, duration: float | None) -> int:
-        duration = tau if duration is None else as_positive(duration, "duration")
-        return int(np.floor(duration / dt + 1e-9)) + 1
+        if duration is None:
+            return n_samples(tau, dt, "tau")
+        return n_samples(as_positive(duration, "duration"), dt)
 
     def _inputs(self, q0: np.ndarray, goal: np.ndarray, tau: float, dt: float, n: int,
                 weights: np.ndarray | None = None):

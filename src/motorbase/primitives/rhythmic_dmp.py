@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..core.trajectory import Trajectory
+from ..core.trajectory import Trajectory, as_finite_array
 from ..core.vonmises import DEFAULT_WIDTH_FACTOR, VonMisesBasis
 from ..errors import ParameterError, TrajectoryError
 from ._base import as_positive
@@ -54,8 +54,11 @@ def orbital_distance(points: ArrayLike, cycle: ArrayLike) -> np.ndarray:
     -------
     ndarray, shape (T,)
     """
-    p = np.atleast_2d(np.asarray(points, dtype=float))
-    a = np.asarray(cycle, dtype=float)
+    p = np.atleast_2d(as_finite_array(points, "points"))
+    a = as_finite_array(cycle, "cycle")
+    if p.ndim != 2 or a.ndim != 2 or a.shape[0] < 2 or p.shape[1] != a.shape[1]:
+        raise TrajectoryError(f"points (T, k) and cycle (M >= 2, k) must share k, got shapes "
+                              f"{p.shape} and {a.shape}")
     seg = np.roll(a, -1, axis=0) - a
     seg2 = np.maximum(np.sum(seg * seg, axis=1), 1e-300)
     out = np.empty(p.shape[0])
@@ -107,7 +110,7 @@ class RhythmicDMP(_PeriodicPrimitive):
             raise ParameterError(f"n_basis must be an integer >= 2, got {n_basis!r}")
         self.n_basis = int(n_basis)
         self.width_factor = as_positive(width_factor, "width_factor")
-        if fit_method not in RHYTHMIC_FIT_METHODS:
+        if not isinstance(fit_method, str) or fit_method not in RHYTHMIC_FIT_METHODS:
             raise ParameterError(f"fit_method must be one of {RHYTHMIC_FIT_METHODS}, got {fit_method!r}")
         self.fit_method = fit_method
         self._init_dynamics(alpha_z, beta_z, alpha_g, ridge, hold)

@@ -48,6 +48,7 @@ from ..core.limit_cycle import RADIAL_LAWS, LimitCycle
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..core.vonmises import DEFAULT_WIDTH_FACTOR, VonMisesBasis
+from ..core.validation import as_float
 from ..errors import ParameterError, TrajectoryError
 from ._base import as_positive
 from .frequency import estimate_period, transient_end
@@ -135,18 +136,22 @@ class TransientRhythmicDMP(_PeriodicPrimitive):
         for name, value, allowed in (("radial", radial, RADIAL_LAWS),
                                      ("ring_spacing", ring_spacing, RING_SPACINGS),
                                      ("fit_method", fit_method, TRANSIENT_FIT_METHODS)):
-            if value not in allowed:
+            if not isinstance(value, str) or value not in allowed:
                 raise ParameterError(f"{name} must be one of {allowed}, got {value!r}")
         self.radial, self.ring_spacing, self.fit_method = radial, ring_spacing, fit_method
         self.rho0 = LimitCycle(1.0, radial).check_start(rho0)
         if self.rho0 >= 1.0:
             raise ParameterError(f"rho0 must lie inside the unit cycle (< 1), got {rho0!r}")
         self.width_factor = as_positive(width_factor, "width_factor")
-        self.reach = float(reach)
+        self.reach = as_float(reach, "reach")
         if not self.rho0 < self.reach < 1.0:
             raise ParameterError(f"reach must lie in (rho0, 1) = ({self.rho0}, 1), got {reach!r}")
         self.transient_tol = as_positive(transient_tol, "transient_tol")
-        self.start_radii = None if start_radii is None else [float(r) for r in start_radii]
+        if start_radii is not None and (isinstance(start_radii, (str, bytes))
+                                        or np.ndim(start_radii) != 1):
+            raise ParameterError(f"start_radii must be a sequence of radii, got {start_radii!r:.60}")
+        self.start_radii = None if start_radii is None else [as_float(r, "start_radii")
+                                                             for r in start_radii]
         if self.start_radii is not None:
             for r in self.start_radii:
                 LimitCycle(1.0, radial).check_start(r)

@@ -5,14 +5,14 @@ recognition index (:func:`~motorbase.recognition.load_paired`; built from the st
 passer/receiver groups when there is none), replays the observations of ``stream`` frame by
 frame through a :class:`~motorbase.recognition.Recognizer` and returns printable rows. The
 stream is an ``.npz`` (array ``y``, ``observations`` or ``passer`` of shape (T, M), optional
-``t``) or a ``.csv`` (optional header; a first column named ``t``/``time`` is the time;
-``nan`` or empty cells are missing values). Frames with missing values are reported as
+``t``) or a ``.csv`` read by the one CSV rule of :mod:`motorbase.core.csvfile` (optional
+header; time is the column named ``t``/``time``/..., else the first column; ``nan`` or empty
+cells are missing values). Frames with missing values are reported as
 skipped, never fatal.
 """
 
 from __future__ import annotations
 
-import csv
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,12 +20,11 @@ from typing import Any
 
 import numpy as np
 
+from ..core.csvfile import read_csv_table
+from ..core.validation import as_path
 from ..errors import DatasetError, ParameterError
 
 __all__ = ["RecognizeReport", "read_stream", "recognize_command"]
-
-_TIME = ("t", "time", "time_s", "timestamp")
-
 
 @dataclass(frozen=True)
 class RecognizeReport:
@@ -38,43 +37,49 @@ class RecognizeReport:
 
 def read_stream(path: str | Path) -> tuple[np.ndarray | None, np.ndarray]:
     """``(t or None, observations (T, M))`` of a stream file; NaN marks a missing value."""
-    path = Path(path)
+    path = Path(as_path(path, "stream"))
     if not path.exists():
         raise DatasetError(f"{path}: no such stream file")
     if path.suffix.lower() == ".npz":
-        with np.load(path, allow_pickle=False) as data:
-            key = next((k for k in ("y", "observations", "passer") if k in data.files), None)
-            if key is None:
-                raise DatasetError(f"{path}: an .npz stream needs an array 'y', 'observations' "
-                                   f"or 'passer' (T, M); it holds {data.files}")
-            y = np.asarray(data[key], dtype=float)
-            t = np.asarray(data["t"], dtype=float) if "t" in data.files else None
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                key = next((k for k in ("y", "observations", "passer") if k in data.files), None)
+                if key is None:
+                    raise DatasetError(f"{path}: an .npz stream needs an array 'y', "
+                                       f"'observations' or 'passer' (T, M); it holds "
+                                       f"{data.files}")
+                y = np.asarray(data[key], dtype=float)
+                t = np.asarray(data["t"], dtype=float) if "t" in data.files else None
+        except DatasetError:
+            raise
+        except Exception as exc:    # BadZipFile, OSError, ValueError (pickled/object data) ...
+            raise DatasetError(f"{path}: cannot read the NPZ stream "
+                               f"({type(exc).__name__}: {exc})") from None
     elif path.suffix.lower() == ".csv":
-        with open(path, newline="") as fh:
-            rows = [r for r in csv.reader(fh) if r]
-        if not rows:
-            raise DatasetError(f"{path}: the stream is empty")
-        header = None
-        try:
-            float(rows[0][0] or "nan")
-        except ValueError:
-            header, rows = [h.strip().lower() for h in rows[0]], rows[1:]
-        try:
-            values = np.array([[float(v) if v.strip() else np.nan for v in r] for r in rows])
-        except ValueError as exc:
-            raise DatasetError(f"{path}: non-numeric value in the stream: {exc}") from None
-        if values.ndim != 2:
-            raise DatasetError(f"{path}: rows have different numbers of columns")
-        timed = header is not None and header[0] in _TIME
-        t, y = (values[:, 0], values[:, 1:]) if timed else (None, values)
+        table = read_csv_table(path, missing=True, error=DatasetError)
+        if table.data.shape[1] < 2:
+            raise DatasetError(f"{path}: a CSV stream needs a time column and at least one "
+                               "observation column (motorbase.core.csvfile)")
+        t = table.data[:, table.time_index]
+        y = np.delete(table.data, table.time_index, axis=1)
     else:
         raise DatasetError(f"{path}: a stream must be .npz or .csv, got {path.suffix!r}")
-    if y.ndim != 2 or y.shape[0] < 1:
+    if y.ndim != 2 or y.shape[0] < 1 or y.shape[1] < 1:
         raise DatasetError(f"{path}: observations must have shape (T, M), got {y.shape}")
+    if np.isinf(y).any():
+        raise DatasetError(f"{path}: the observations contain inf (NaN marks a missing value)")
+    if t is not None:
+        if t.shape != (y.shape[0],) or not np.all(np.isfinite(t)):
+            raise DatasetError(f"{path}: the times must be {y.shape[0]} finite numbers, got "
+                               f"shape {t.shape}")
+        if t.size > 1 and np.any(np.diff(t) <= 0):
+            i = int(np.argmax(np.diff(t) <= 0))
+            raise DatasetError(f"{path}: time must increase; t[{i + 1}] = {t[i + 1]:g} s is "
+                               f"not after t[{i}] = {t[i]:g} s")
     return t, y
 
 
-def recognize_command(db: str | Path, stream: str | Path, *, index: str = "handover",
+def recognize_command(db: str | Path, stream: str | Path, *, index: str | None = None,
                       build: bool = False, every: int = 1, passer_role: str = "passer",
                       partner_role: str = "receiver",
                       **recognizer_options: Any) -> RecognizeReport:
@@ -87,11 +92,14 @@ def recognize_command(db: str | Path, stream: str | Path, *, index: str = "hando
         ``partner_role``).
     stream : path
         Observations of the passer (see the module docstring).
-    index : str
-        Name of the paired index in the store.
+    index : str, optional
+        Name of the paired index in the store. ``None`` (default): the index ``"handover"``
+        if the store has it, else one built from the store's groups. A name the store does
+        not hold raises ``ParameterError`` unless ``build`` is set.
     build : bool
-        When the index is missing, build it and save it into the store (otherwise it is
-        built in memory only and the store is opened read-only).
+        When the index is missing, build it and save it into the store under ``index``
+        (default ``"handover"``); otherwise it is built in memory only and the store is
+        opened read-only.
     every : int
         Print every ``every``-th frame (and every skipped frame).
     **recognizer_options
@@ -104,7 +112,15 @@ def recognize_command(db: str | Path, stream: str | Path, *, index: str = "hando
     if int(every) < 1:
         raise ParameterError(f"every must be >= 1, got {every}")
     t, obs = read_stream(stream)
+    if not Path(db).is_file():
+        raise ParameterError(f"{db}: no motion store here; import paired recordings first "
+                             "('motorbase db import')")
+    named, index = index is not None, "handover" if index is None else index
     with MotionStore(db, readonly=not build) as store:
+        if named and not build and index not in store.indexes():
+            raise ParameterError(f"{db} has no index {index!r} (it has "
+                                 f"{sorted(store.indexes()) or 'none'}); pass --build to build "
+                                 "and save it, or leave --index out to build one in memory")
         if index in store.indexes():
             paired, source = load_paired(store, index), f"index {index!r}"
         else:

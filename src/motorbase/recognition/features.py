@@ -61,7 +61,11 @@ def stack_window(markers: ArrayLike, window: int = 5, delta: int = 2) -> np.ndar
         Block ``j`` (columns ``j M .. (j+1) M``) is ``m_{max(n - j delta, 0)}``.
     """
     window, delta = _check_window(window, delta)
-    m = np.asarray(markers, dtype=float)
+    try:
+        m = np.asarray(markers, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"markers must be a numeric array (T, M), got {markers!r:.60}"
+                             ) from None
     if m.ndim != 2 or m.shape[0] < 1:
         raise ParameterError(f"markers must have shape (T, M), got {m.shape}")
     n = np.arange(m.shape[0])

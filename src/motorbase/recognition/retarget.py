@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.validation import as_float, as_int
 from ..errors import ParameterError
 
 __all__ = ["ArmModel", "RetargetStream", "RobotCommand", "RobotTrajectory", "low_pass_gain"]
@@ -84,6 +85,24 @@ class ArmModel:
     upper_limit: np.ndarray = field(default_factory=lambda: np.array([1.6, 2.4, 2.6, 2.6]))
     rest: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.3, 0.0, 0.3]))
     gripper_max: float = 0.15
+
+    def __post_init__(self) -> None:
+        for name in ("upper", "fore", "gripper_max"):
+            value = as_float(getattr(self, name), name)
+            if not 0.0 < value < np.inf:
+                raise ParameterError(f"{name} must be a positive finite length (m), got {value:g}")
+        for name, size in (("base", 3), ("lower", 4), ("upper_limit", 4), ("rest", 4)):
+            try:
+                arr = np.asarray(getattr(self, name), dtype=float)
+            except (TypeError, ValueError):
+                arr = np.array([np.nan])
+            if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+                raise ParameterError(f"{name} must be {size} finite numbers, got "
+                                     f"{getattr(self, name)!r:.60}")
+            object.__setattr__(self, name, arr)
+        if np.any(self.lower > self.upper_limit):
+            raise ParameterError(f"joint limits must satisfy lower <= upper_limit, got "
+                                 f"{self.lower} and {self.upper_limit}")
 
     @property
     def reach(self) -> float:
@@ -201,8 +220,20 @@ class RetargetStream:
                  tau: float = 0.05, max_joint_speed: float = 3.0, iterations: int = 2,
                  damping: float = 0.05, hand_columns: Sequence[int] = (0, 1, 2),
                  config_columns: Sequence[int] = (6, 7), position_scale: float = 1.0) -> None:
-        if not (rate_hz > 0 and tau >= 0 and max_joint_speed > 0 and int(iterations) >= 1
-                and damping > 0 and position_scale > 0):
+        if arm is not None and not isinstance(arm, ArmModel):
+            raise ParameterError(f"arm must be an ArmModel or None, got {type(arm).__name__}")
+        rate_hz, tau, max_joint_speed, damping, position_scale = (
+            as_float(v, n) for v, n in ((rate_hz, "rate_hz"), (tau, "tau"),
+                                        (max_joint_speed, "max_joint_speed"),
+                                        (damping, "damping"), (position_scale, "position_scale")))
+        iterations = as_int(iterations, "iterations", 1)
+        for name, cols in (("hand_columns", hand_columns), ("config_columns", config_columns)):
+            if isinstance(cols, (str, bytes)) or np.ndim(cols) != 1 or not all(
+                    isinstance(c, (int, np.integer)) and not isinstance(c, bool) for c in cols):
+                raise ParameterError(f"{name} must be a sequence of column indices, got "
+                                     f"{cols!r:.60}")
+        if not (0 < rate_hz < np.inf and 0 <= tau < np.inf and 0 < max_joint_speed < np.inf
+                and 0 < damping < np.inf and 0 < position_scale < np.inf):
             raise ParameterError(
                 f"need rate_hz > 0, tau >= 0, max_joint_speed > 0, iterations >= 1, damping "
                 f"> 0, position_scale > 0; got {rate_hz}, {tau}, {max_joint_speed}, "

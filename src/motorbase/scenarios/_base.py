@@ -81,7 +81,7 @@ class Target:
     small: bool = True
 
     def __post_init__(self) -> None:
-        if self.comparison not in _COMPARISONS:
+        if not isinstance(self.comparison, str) or self.comparison not in _COMPARISONS:
             raise ParameterError(f"target {self.metric!r}: comparison must be one of "
                                  f"{sorted(_COMPARISONS)}, got {self.comparison!r}")
 
@@ -175,6 +175,9 @@ def merge_config(default: Mapping[str, Any], override: Mapping[str, Any] | None,
     ParameterError
         If ``override`` is not a mapping or holds keys that ``default`` does not know.
     """
+    if not isinstance(default, Mapping):
+        raise ParameterError(f"{where}: the default config must be a dict, got "
+                             f"{type(default).__name__}")
     merged = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in default.items()}
     if override is None:
         return merged
@@ -237,7 +240,7 @@ def get_scenario(name: str) -> ModuleType:
         For an unknown name (the message lists the registered ones).
     """
     registry = _registry()
-    if name not in registry:
+    if not isinstance(name, str) or name not in registry:
         raise ParameterError(f"unknown scenario {name!r}; registered scenarios are "
                              f"{', '.join(registry) or '(none)'}")
     module = importlib.import_module(registry[name])

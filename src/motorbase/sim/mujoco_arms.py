@@ -112,9 +112,9 @@ def scene_xml(scene: str = "wipe", table_height: float = 0.3, table_stiffness: f
               box_stiffness: float = 2000.0, base_y: float = 0.45,
               friction_cone: str = "elliptic") -> str:
     """MJCF of the two-arm scene (see the module docstring, also for ``friction_cone``)."""
-    if scene not in SCENES:
+    if not isinstance(scene, str) or scene not in SCENES:
         raise ParameterError(f"scene must be one of {SCENES}, got {scene!r}")
-    if friction_cone not in CONES:
+    if not isinstance(friction_cone, str) or friction_cone not in CONES:
         raise ParameterError(f"friction_cone must be one of {CONES}, got {friction_cone!r}")
     table = ""
     if scene == "wipe":

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike
 from scipy.linalg import expm
 
 from ..errors import ParameterError
-from ..core.validation import as_positive
+from ..core.validation import as_int, as_positive
 
 __all__ = ["Surface", "BoxSpring", "PointMassArms", "PointMassRecord", "Correction"]
 
@@ -45,9 +45,12 @@ Correction = Callable[..., "tuple[np.ndarray, np.ndarray] | None"]
 
 
 def _vector(value: ArrayLike, name: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.array([np.nan])
     if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} must be a finite vector, got {value!r}")
+        raise ParameterError(f"{name} must be a finite vector, got {value!r:.60}")
     return arr
 
 
@@ -176,18 +179,23 @@ class PointMassArms:
     def __init__(self, n_arms: int = 1, n_dims: int = 3, mass: float = 2.0,
                  stiffness: float = 2000.0, damping: float | None = None, dt: float = 1e-3,
                  surfaces: Sequence[Surface] = (), box: BoxSpring | None = None) -> None:
-        if int(n_arms) < 1 or int(n_dims) < 1:
-            raise ParameterError(f"n_arms and n_dims must be >= 1, got {n_arms}, {n_dims}")
+        as_int(n_arms, "n_arms", 1), as_int(n_dims, "n_dims", 1)
         self.n_arms, self.n_dims = int(n_arms), int(n_dims)
         self.mass = as_positive(mass, "mass")
         self.stiffness = as_positive(stiffness, "stiffness")
         self.damping = (2.0 * np.sqrt(self.stiffness * self.mass) if damping is None
                         else as_positive(damping, "damping"))
         self.dt = as_positive(dt, "dt")
+        if box is not None and not isinstance(box, BoxSpring):
+            raise ParameterError(f"box must be a BoxSpring or None, got {type(box).__name__}")
+        if isinstance(surfaces, (str, bytes)) or not np.iterable(surfaces):
+            raise ParameterError(f"surfaces must be a sequence of Surface objects, got "
+                                 f"{type(surfaces).__name__}")
         self.surfaces = tuple(surfaces)
         for s in self.surfaces:
             if not isinstance(s, Surface) or s.point.size != self.n_dims:
-                raise ParameterError(f"surfaces must be {self.n_dims}-D Surface objects, got {s!r}")
+                raise ParameterError(f"surfaces must be {self.n_dims}-D Surface objects, got "
+                                     f"{type(s).__name__}")
             if s.arms is not None and any(not 0 <= a < self.n_arms for a in s.arms):
                 raise ParameterError(f"surface arms {s.arms} outside 0..{self.n_arms - 1}")
         if box is not None:
