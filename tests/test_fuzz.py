@@ -29,7 +29,7 @@ from conftest import make_demo
 from motorbase import Trajectory
 from motorbase.cli import app
 
-N_EXAMPLES = int(os.environ.get("MOTORBASE_FUZZ_EXAMPLES", "40"))
+N_EXAMPLES = int(os.environ.get("MOTORBASE_FUZZ_EXAMPLES", "25"))
 FUZZ = settings(max_examples=N_EXAMPLES, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.validation import as_float
 from ..errors import ParameterError
 from ..primitives._base import as_positive
 
@@ -62,7 +63,7 @@ class Sphere:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center", _point(self.center, "Sphere.center"))
-        r = float(self.radius)
+        r = as_float(self.radius, "Sphere.radius")
         if not np.isfinite(r) or r < 0:
             raise ParameterError(f"Sphere.radius must be >= 0, got {self.radius!r}")
         object.__setattr__(self, "radius", r)
@@ -84,9 +85,13 @@ class Box:
 
     def __post_init__(self) -> None:
         c = _point(self.center, "Box.center")
-        h = np.asarray(self.half, dtype=float)
+        try:
+            h = np.asarray(self.half, dtype=float)
+        except (TypeError, ValueError):
+            h = np.full(c.shape, np.nan)
         if h.shape != c.shape or not np.all(np.isfinite(h)) or np.any(h <= 0):
-            raise ParameterError(f"Box.half must be {c.size} positive numbers, got {self.half!r}")
+            raise ParameterError(f"Box.half must be {c.size} positive numbers, got "
+                                 f"{self.half!r:.60}")
         object.__setattr__(self, "center", c)
         object.__setattr__(self, "half", h)
 

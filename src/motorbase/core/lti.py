@@ -36,10 +36,18 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.signal import lfilter
 
 from ..errors import ParameterError
 from .validation import as_positive
+
+
+def lfilter(*args, **kwargs):
+    """``scipy.signal.lfilter``, imported on first use: importing ``scipy.signal`` takes
+    ~0.5-0.8 s, which every ``motorbase`` command would pay at start-up otherwise."""
+    from scipy.signal import lfilter as _lfilter
+
+    return _lfilter(*args, **kwargs)
+
 
 __all__ = ["SpringDamperDiscretization", "HOLDS", "discretize", "van_loan_chain", "expm_small"]
 

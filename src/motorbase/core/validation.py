@@ -13,7 +13,8 @@ from ..errors import ParameterError
 
 __all__ = ["as_positive", "as_vector", "MAX_SAMPLES", "MAX_SAMPLES_ENV", "max_samples",
            "check_sample_count", "n_samples", "fmt", "as_float", "as_int", "as_choice",
-           "as_path"]
+           "as_path",
+           "as_gain_matrix"]
 
 
 def as_positive(value: Any, name: str) -> float:
@@ -143,3 +144,20 @@ def as_path(value: Any, name: str = "path") -> "os.PathLike[str] | str":
         return value
     raise ParameterError(f"{name} must be a file path (str or pathlib.Path), got "
                          f"{value!r:.60}")
+
+
+def as_gain_matrix(value: Any, n_channels: int, name: str) -> np.ndarray:
+    """A finite gain matrix (m, m) from a scalar (``g I``), a diagonal (m,) or a matrix (m, m)."""
+    m = n_channels
+    try:
+        gain = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be numeric, got {value!r:.60}") from None
+    if not np.all(np.isfinite(gain)):
+        raise ParameterError(f"{name} must be finite, got {fmt(gain)}")
+    matrix = (gain * np.eye(m) if gain.ndim == 0 else np.diag(gain) if gain.shape == (m,)
+              else gain)
+    if matrix.shape != (m, m):
+        raise ParameterError(f"{name} must be a scalar, ({m},) or ({m}, {m}) for {m} "
+                             f"channel(s), got shape {gain.shape}")
+    return matrix

@@ -34,9 +34,8 @@ from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.signal import butter, filtfilt
 
-from ..core.validation import as_float, fmt
+from ..core.validation import as_float, as_gain_matrix, as_int
 from ..errors import ParameterError
 from .lifted import (ConvergenceReport, LiftedSystem, _spectral_radius, _two_norm, _unvec, _vec,
                      lifted_matrix)
@@ -166,19 +165,19 @@ class ILC:
         if isinstance(n_channels, bool) or not isinstance(n_channels, (int, np.integer)):
             raise ParameterError(f"n_channels must be an integer >= 1, got {n_channels!r}")
         self.n_channels = int(n_channels)
-        if self.n_channels < 1:
-            raise ParameterError(f"n_channels must be >= 1, got {n_channels}")
+        if not 1 <= self.n_channels <= 10_000:
+            raise ParameterError(f"n_channels must lie in 1..10000, got {n_channels}")
         self.gain_matrix = self._gain(gain)
         self.gain = gain
         if isinstance(lead, bool) or not isinstance(lead, (int, float, np.integer, np.floating)) \
-                or not np.isfinite(lead) or int(lead) != lead or not 0 <= int(lead) < grid.size - 1:
+                or not np.isfinite(float(lead)) or int(lead) != lead or not 0 <= int(lead) < grid.size - 1:
             raise ParameterError(f"lead must be an integer in 0..{grid.size - 2}, got {lead!r}")
         self.lead = int(lead)
         self.forgetting = as_float(forgetting, "forgetting")
         if not 0.0 < self.forgetting <= 1.0:      # also refuses nan
             raise ParameterError(f"forgetting must lie in (0, 1], got {forgetting!r}")
         self.cutoff_hz, self.sample_time = cutoff_hz, sample_time
-        self.filter_order = int(filter_order)
+        self.filter_order = as_int(filter_order, "filter_order", 1)
         self._filter = self._butterworth()
         if not isinstance(on_divergence, str) or on_divergence not in ON_DIVERGENCE:
             raise ParameterError(f"on_divergence must be one of {ON_DIVERGENCE}, "
@@ -191,20 +190,7 @@ class ILC:
         self.report_: ConvergenceReport | None = None
 
     def _gain(self, gain: ArrayLike) -> np.ndarray:
-        m = self.n_channels
-        try:
-            g = np.asarray(gain, dtype=float)
-        except (TypeError, ValueError):
-            raise ParameterError(f"gain must be numeric, got {gain!r}") from None
-        if not np.all(np.isfinite(g)):
-            raise ParameterError(f"gain must be finite, got {fmt(g)}")
-        if g.ndim == 0:
-            g = g * np.eye(m)
-        elif g.shape == (m,):
-            g = np.diag(g)
-        if g.shape != (m, m) or not np.all(np.isfinite(g)):
-            raise ParameterError(f"gain must be a scalar, ({m},) or ({m}, {m}), got {np.shape(gain)}")
-        return g
+        return as_gain_matrix(gain, self.n_channels, "gain")
 
     def _butterworth(self):
         if self.cutoff_hz is None:
@@ -215,6 +201,8 @@ class ILC:
         if not 0.0 < self.cutoff_hz < nyquist:
             raise ParameterError(f"cutoff_hz must lie in (0, {nyquist:g}) Hz (Nyquist of "
                                  f"sample_time = {self.sample_time:g} s), got {self.cutoff_hz!r}")
+        from scipy.signal import butter
+
         b, a = butter(self.filter_order, self.cutoff_hz / nyquist)
         padlen = int(min(self.phase_grid.size - 1, np.ceil(3.0 / (self.cutoff_hz * self.sample_time))))
         return b, a, padlen
@@ -231,6 +219,8 @@ class ILC:
         out = self.forgetting * np.asarray(values, dtype=float)
         if self._filter is not None:
             b, a, padlen = self._filter
+            from scipy.signal import filtfilt
+
             out = filtfilt(b, a, out, axis=0, padtype="even", padlen=padlen)
         return out
 

@@ -26,7 +26,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..core.validation import as_float, fmt
+from ..core.validation import as_float, as_gain_matrix
 from ..errors import ParameterError
 from .ilc import Repetition
 from .terms import PhaseCoupling, coupling_response
@@ -79,19 +79,7 @@ def _phase_interp(grid: np.ndarray, phase: np.ndarray, values: np.ndarray) -> np
 
 def _feedback_matrix(feedback_gain: ArrayLike, n_channels: int) -> np.ndarray:
     """``K_fb`` of shape (m, m) from a scalar, a diagonal (m,) or a matrix (m, m)."""
-    try:
-        gain = np.asarray(feedback_gain, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(f"feedback_gain must be numeric, got {feedback_gain!r}") from None
-    if not np.all(np.isfinite(gain)):
-        raise ParameterError(f"feedback_gain must be finite, got {fmt(gain)}")
-    m = n_channels
-    matrix = (gain * np.eye(m) if gain.ndim == 0 else np.diag(gain) if gain.shape == (m,)
-              else gain)
-    if matrix.shape != (m, m):
-        raise ParameterError(f"feedback_gain must be a scalar, ({m},) or ({m}, {m}) for the "
-                             f"{m} channel(s) of the error source, got shape {gain.shape}")
-    return matrix
+    return as_gain_matrix(feedback_gain, n_channels, "feedback_gain")
 
 
 class CoupledArmsPlant:

@@ -177,7 +177,7 @@ def workload_a_demo(n_steps: int = 1000, dt: float = 1e-3, n_dims: int = 7,
             raise ParameterError(f"{name} must be an integer >= {low}, got {value!r}")
     dt = as_positive(dt, "dt")
     rng = np.random.default_rng(as_int(seed, "seed", 0))
-    check_sample_count(n_steps, "n_steps")
+    check_sample_count(n_steps * n_dims, f"n_steps = {n_steps} in n_dims = {n_dims} dimensions")
     t = np.arange(n_steps) * dt
     span = t[-1]
     s = t / span

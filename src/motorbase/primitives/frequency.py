@@ -21,7 +21,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import minimize_scalar
 
 from ..core.trajectory import Trajectory, as_finite_array
 from ..errors import ParameterError, TrajectoryError
@@ -124,9 +123,9 @@ def estimate_period(traj_or_t: Trajectory | ArrayLike, y: ArrayLike | None = Non
         raise ParameterError(f"min_periods must be >= 1 (the signal must hold at least one "
                              f"period), got {min_periods:g}")
     if isinstance(n_harmonics, bool) or not isinstance(n_harmonics, (int, np.integer)) \
-            or n_harmonics < 1:
-        raise ParameterError(f"n_harmonics must be an integer >= 1, got {n_harmonics!r}")
-    min_quality = float(min_quality)
+            or not 1 <= n_harmonics <= 64:
+        raise ParameterError(f"n_harmonics must be an integer in 1..64, got {n_harmonics!r}")
+    min_quality = as_float(min_quality, "min_quality")
     if not 0.0 <= min_quality <= 1.0:
         raise ParameterError(f"min_quality must lie in [0, 1], got {min_quality:g}")
     t, y = _signal(traj_or_t, y)
@@ -191,6 +190,8 @@ def _refine(t: np.ndarray, x: np.ndarray, p0: float, duration: float, n_harmonic
 
     The grid search runs on a decimated copy (>= 16 H samples per period), Brent on all samples.
     """
+    from scipy.optimize import minimize_scalar   # lazy: scipy.optimize takes ~0.3 s to import
+
     half_width = min(0.25, 0.5 * p0 / duration)
     grid = p0 * (1.0 + np.linspace(-half_width, half_width, 4 * n_harmonics + 1))
     stride = max(1, int(p0 / (t[1] - t[0]) / (16 * n_harmonics)))

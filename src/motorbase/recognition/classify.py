@@ -158,11 +158,20 @@ class ActionClassifier:
 def confusion_matrix(true: Sequence[str], predicted: Sequence[str],
                      classes: Sequence[str]) -> np.ndarray:
     """Counts ``C[i, j]`` of clips of class ``classes[i]`` predicted as ``classes[j]``."""
+    for name, labels in (("true", true), ("predicted", predicted), ("classes", classes)):
+        if isinstance(labels, (str, bytes)) or not np.iterable(labels) or not all(
+                isinstance(c, str) for c in labels):
+            raise ParameterError(f"{name} must be a sequence of class labels (str), got "
+                                 f"{labels!r:.60}")
+    if len(true) != len(predicted):
+        raise ParameterError(f"true and predicted differ in length: {len(true)} vs "
+                             f"{len(predicted)}")
     index = {c: i for i, c in enumerate(classes)}
     out = np.zeros((len(classes), len(classes)), np.int64)
     for t, p in zip(true, predicted):
         if t not in index or p not in index:
-            raise ParameterError(f"label {t if t not in index else p!r} is not one of {classes}")
+            raise ParameterError(f"label {t if t not in index else p!r} is not one of "
+                                 f"{list(classes)}")
         out[index[t], index[p]] += 1
     return out
 

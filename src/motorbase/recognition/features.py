@@ -39,9 +39,10 @@ FEATURE_VERSION = 1
 
 
 def _check_window(window: int, delta: int) -> tuple[int, int]:
-    for name, value in (("window", window), ("delta", delta)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ParameterError(f"{name} must be an integer >= 1, got {value!r}")
+    for name, value, high in (("window", window, 1000), ("delta", delta, 100_000)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
+                or not 1 <= value <= high:
+            raise ParameterError(f"{name} must be an integer in 1..{high}, got {value!r:.60}")
     return int(window), int(delta)
 
 

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike
 from scipy.linalg import expm
 
 from ..errors import ParameterError
-from ..core.validation import as_int, as_positive
+from ..core.validation import as_float, as_int, as_positive
 
 __all__ = ["Surface", "BoxSpring", "PointMassArms", "PointMassRecord", "Correction"]
 
@@ -52,6 +52,15 @@ def _vector(value: ArrayLike, name: str) -> np.ndarray:
     if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
         raise ParameterError(f"{name} must be a finite vector, got {value!r:.60}")
     return arr
+
+
+def _arm_indices(value: object, name: str) -> tuple[int, ...]:
+    if isinstance(value, (str, bytes)) or not np.iterable(value) or not all(
+            isinstance(a, (int, np.integer)) and not isinstance(a, bool) and a >= 0
+            for a in value):
+        raise ParameterError(f"{name} must be a sequence of arm indices (int >= 0), got "
+                             f"{value!r:.60}")
+    return tuple(int(a) for a in value)
 
 
 @dataclass(frozen=True)
@@ -77,7 +86,7 @@ class Surface:
         object.__setattr__(self, "normal", normal / norm)
         object.__setattr__(self, "stiffness", as_positive(self.stiffness, "Surface.stiffness"))
         if self.arms is not None:
-            object.__setattr__(self, "arms", tuple(int(a) for a in self.arms))
+            object.__setattr__(self, "arms", _arm_indices(self.arms, "Surface.arms"))
 
     def penetration(self, p: ArrayLike) -> np.ndarray:
         """``delta = n . (c - p)`` (m), shape ``p.shape[:-1]``; positive inside the surface."""
@@ -96,9 +105,14 @@ class BoxSpring:
     def __post_init__(self) -> None:
         object.__setattr__(self, "rest", _vector(self.rest, "BoxSpring.rest"))
         object.__setattr__(self, "stiffness", as_positive(self.stiffness, "BoxSpring.stiffness"))
-        if not np.isfinite(self.damping) or self.damping < 0:
-            raise ParameterError(f"BoxSpring.damping must be >= 0, got {self.damping!r}")
-        a, b = (int(i) for i in self.arms)
+        damping = as_float(self.damping, "BoxSpring.damping")
+        if not np.isfinite(damping) or damping < 0:
+            raise ParameterError(f"BoxSpring.damping must be >= 0, got {damping:g}")
+        object.__setattr__(self, "damping", damping)
+        arms = _arm_indices(self.arms, "BoxSpring.arms")
+        if len(arms) != 2:
+            raise ParameterError(f"BoxSpring.arms must name two arms, got {self.arms!r:.60}")
+        a, b = arms
         if a == b:
             raise ParameterError(f"BoxSpring.arms must name two different arms, got {self.arms}")
         object.__setattr__(self, "arms", (a, b))
