@@ -5,7 +5,7 @@ searchable database, and adapt them online. See the README for the quick start.
 """
 
 from . import errors
-from .core import Trajectory
+from .core import Limits, Trajectory
 from .primitives import (DMP, CartesianDMP, JoinedModifiedDMP, ModifiedDMP, PeriodicCartesianDMP,
                          QuaternionDMP, RhythmicDMP, TransientRhythmicDMP, load_primitive)
 
@@ -13,5 +13,5 @@ __version__ = "0.1.0"
 
 __all__ = ["Trajectory", "DMP", "ModifiedDMP", "JoinedModifiedDMP", "QuaternionDMP", "CartesianDMP",
            "RhythmicDMP", "TransientRhythmicDMP", "PeriodicCartesianDMP",
-           "load_primitive", "errors",
+           "load_primitive", "errors", "Limits",
            "__version__"]

@@ -15,6 +15,7 @@ __all__ = [
     "SerializationError",
     "MissingExtraError",
     "DatasetError",
+    "InfeasibleMovementError",
 ]
 
 
@@ -53,3 +54,28 @@ class MissingExtraError(MotorbaseError, ImportError):
         )
         self.package = package
         self.extra = extra
+
+
+class InfeasibleMovementError(MotorbaseError, ValueError):
+    """A movement would break a :class:`motorbase.Limits` bound and cannot (or may not) be
+    time-scaled to respect it.
+
+    Attributes
+    ----------
+    limit : str
+        ``"velocity"``, ``"speed"``, ``"acceleration"``, ``"jerk"`` or ``"workspace"``.
+    dim : int or None
+        The dimension of the worst violation (``-1`` for the speed norm).
+    time_s : float or None
+        When it happens, seconds from the movement's start time.
+    factor : float or None
+        The time stretch that would repair it (``inf`` for a workspace violation).
+    """
+
+    def __init__(self, message: str, limit: str = "", dim: int | None = None,
+                 time_s: float | None = None, factor: float | None = None) -> None:
+        super().__init__(message)
+        self.limit = limit
+        self.dim = dim
+        self.time_s = time_s
+        self.factor = factor

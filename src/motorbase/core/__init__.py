@@ -2,6 +2,7 @@
 
 from .basis import WIDTH_RULES, GaussianBasis, widths_from_centers
 from .limit_cycle import RADIAL_LAWS, SETTLING_FACTOR, LimitCycle
+from .limits import LimitCheck, Limits
 from .lti import HOLDS, SpringDamperDiscretization, discretize
 from .phase import ExponentialPhase, LinearPhase, SigmoidGate
 from .trajectory import Trajectory
@@ -23,4 +24,6 @@ __all__ = [
     "LimitCycle",
     "RADIAL_LAWS",
     "SETTLING_FACTOR",
+    "Limits",
+    "LimitCheck",
 ]
