@@ -28,15 +28,26 @@ exactly ``1/k^3``, as the continuous jerk does.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any
 
 import numpy as np
+
 from ..errors import InfeasibleMovementError, ParameterError, SerializationError
 from .trajectory import Trajectory
 
-__all__ = ["Limits", "LimitCheck", "DERIVATIVE_KINDS", "DEFAULT_FACTOR", "DEFAULT_MARGIN",
-           "jerk_of", "time_scaled", "time_scaled_copy", "check_limits_argument"]
+__all__ = [
+    "DEFAULT_FACTOR",
+    "DEFAULT_MARGIN",
+    "DERIVATIVE_KINDS",
+    "LimitCheck",
+    "Limits",
+    "check_limits_argument",
+    "jerk_of",
+    "time_scaled",
+    "time_scaled_copy",
+]
 
 LIMITS_FORMAT_VERSION = 1
 #: derivative bounds and the power of ``k`` by which time scaling divides each
@@ -304,7 +315,7 @@ class Limits:
     # ---------------------------------------------------------- construction
     @classmethod
     def from_demonstrations(cls, trajs: Iterable[Trajectory], factor: float = DEFAULT_FACTOR,
-                            margin: float = DEFAULT_MARGIN, units: str = "") -> "Limits":
+                            margin: float = DEFAULT_MARGIN, units: str = "") -> Limits:
         """Limits that let a robot do what the demonstrations did, ``factor`` x faster at most.
 
         Bounds: ``velocity_d = factor * max |yd_d|``, ``acceleration_d = factor * max |ydd_d|``,
@@ -365,7 +376,7 @@ class Limits:
         return out
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "Limits":
+    def from_dict(cls, data: Mapping[str, Any]) -> Limits:
         """Inverse of :meth:`to_dict`."""
         from .serialization import check_header
 
@@ -382,7 +393,7 @@ def _check_policy(policy: str) -> None:
         raise ParameterError(f"policy must be 'scale' or 'raise', got {policy!r}")
 
 
-def check_limits_argument(limits: Any, name: str = "limits") -> "Limits | None":
+def check_limits_argument(limits: Any, name: str = "limits") -> Limits | None:
     """``None`` / ``False`` -> None; a :class:`Limits` -> itself; anything else -> ParameterError."""
     if limits is None or limits is False:
         return None
@@ -404,7 +415,7 @@ def time_scaled_copy(traj: Trajectory, k: float) -> Trajectory:
     return Trajectory(t0 + k * (traj.t - t0), traj.y, traj.yd / k, traj.ydd / k ** 2, meta)
 
 
-def time_scaled(make: Callable[[float], Trajectory], limits: "Limits | None",
+def time_scaled(make: Callable[[float], Trajectory], limits: Limits | None,
                 policy: str = "scale", what: str = "movement", first: Trajectory | None = None,
                 max_rounds: int = 8) -> tuple[Trajectory, float]:
     """Generate with ``make(k)`` (``k`` = time stretch, 1 = as asked) until within ``limits``.
