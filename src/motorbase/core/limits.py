@@ -422,8 +422,9 @@ def time_scaled(make: Callable[[float], Trajectory], limits: Limits | None,
 
     For generators that are only approximately self-similar under a time stretch (a DMP
     rolled out with ``tau' = k tau`` at a fixed ``dt``): ``k`` from the first check is applied,
-    the result is checked again and ``k`` multiplied by the new factor (plus 1e-6) until the
-    check passes (at most ``max_rounds`` rounds).
+    the result is checked again and ``k`` multiplied by the new factor times
+    ``1 + 10^(r - 5)`` in round r = 0, 1, ... (a growing overshoot, so a ratio that stays a
+    hair above 1 converges) until the check passes (at most ``max_rounds`` rounds).
 
     Returns
     -------
@@ -442,12 +443,12 @@ def time_scaled(make: Callable[[float], Trajectory], limits: Limits | None,
         return traj, 1.0
     report = limits.check(traj)
     k = 1.0
-    for _ in range(max_rounds):
+    for round_ in range(max_rounds):
         if report.ok:
             return traj, k
         if policy == "raise" or not report.in_workspace:
             raise report.error(what)
-        k *= report.factor * (1.0 + 1e-6)
+        k *= report.factor * (1.0 + 10.0 ** (round_ - 5))   # overshoot 1e-5, 1e-4, ...
         traj = make(k)
         report = limits.check(traj)
     if report.ok:

@@ -51,6 +51,10 @@ class JoinQP:
         The partial-path points ``x_i``.
     constraint_op : sparse, shape (6, M) ; constraint_rhs : ndarray, shape (6, D)
         ``E c = e``: position, ``dt`` velocity and ``dt^2`` acceleration at both ends.
+    n_bridge : int
+        How many of the last rows of ``fit_op`` are gap-bridge points, not partial-path
+        points (:func:`~motorbase.database._timeline.bridge_points`; 0 unless a workspace
+        box made the join bridge its gaps).
     """
 
     h: float
@@ -60,6 +64,7 @@ class JoinQP:
     fit_target: np.ndarray
     constraint_op: sp.csr_matrix
     constraint_rhs: np.ndarray
+    n_bridge: int = 0
 
     def objective(self, c: ArrayLike) -> float:
         """``J(c) = sum_j |Delta^3 c_j|^2 / h^5 + lam sum_i |y(t_i) - x_i|^2`` (finite lam)."""
@@ -198,7 +203,7 @@ class JoinResult:
             raise ParameterError(f"samples_per_basis must be an integer >= 2 or None, "
                                  f"got {samples_per_basis!r}")
         if n_basis is None:
-            points = self.qp.fit_op.shape[0] + 2 * (len(self.timeline.paths) + 1)
+            points = self.qp.fit_op.shape[0] - self.qp.n_bridge + 2 * (len(self.timeline.paths) + 1)
             span = int(np.ceil((n - 1) * self.qp.h - 1e-9)) + 1   # T / time_scale + 1
             n_basis = min(max(points, span, MIN_BASIS[primitive]), 100)
         params["n_basis"] = int(min(n_basis, n - 1))

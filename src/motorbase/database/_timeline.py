@@ -4,6 +4,7 @@
 ``layout_timeline``  the layout rule of :func:`~motorbase.database.join.min_jerk_join`
                      (spec 2.3), shared by ``min_jerk_join`` and ``linear_join``.
 ``GAP_SPEED_BAND``   default band around the overall pace that gap speeds are held in.
+``bridge_points``    straight-line points across the gaps (the workspace-guarded join).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from numpy.typing import ArrayLike
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
 
-__all__ = ["GAP_SPEED_BAND", "Timeline", "layout_timeline"]
+__all__ = ["GAP_SPEED_BAND", "Timeline", "bridge_points", "layout_timeline"]
 
 GAP_SPEED_BAND = 1.5   # gap speeds within [1/1.5, 1.5] x the pace of all paths (min_jerk_join)
 
@@ -148,3 +149,32 @@ def _vector(value: ArrayLike, n_dims: int, name: str) -> np.ndarray:
     if arr.shape != (n_dims,) or not np.all(np.isfinite(arr)):
         raise ParameterError(f"{name} must be a finite vector of shape ({n_dims},), got {arr!r}")
     return arr.copy()
+
+
+def bridge_points(timeline: Timeline, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points across every gap on the straight segment between its two ends, shape (B,), (B, D).
+
+    A gap from ``(t_a, x_a)`` (start or the end of a partial path) to ``(t_b, x_b)`` (the
+    next path's first point, or the goal at the last grid time) of duration
+    ``g = t_b - t_a`` gets ``m = floor(g / spacing) - 1`` points (none if ``m < 1``)::
+
+        t_j = t_a + g j / (m + 1),   x_j = x_a + (x_b - x_a) j / (m + 1),   j = 1 .. m
+
+    i.e. the segment traversed at uniform speed. The segment lies in every convex region
+    (a box) that holds both ends, so fitting them holds a jerk-minimal bridge inside the
+    region instead of letting it carry the paths' acceleration across a long gap.
+    """
+    t_end = timeline.dt * (timeline.n_samples - 1)
+    ends = [(0.0, timeline.start)]
+    for (t0, t1), (_, x) in zip(timeline.intervals, timeline.paths):
+        ends += [(t0, x[0]), (t1, x[-1])]
+    ends.append((t_end, timeline.goal))
+    times, points = [np.empty(0)], [np.empty((0, timeline.start.size))]
+    for (t_a, x_a), (t_b, x_b) in zip(ends[0::2], ends[1::2]):
+        m = int(np.floor((t_b - t_a) / spacing + 1e-9)) - 1
+        if m < 1:
+            continue
+        frac = np.arange(1, m + 1) / (m + 1.0)
+        times.append(t_a + (t_b - t_a) * frac)
+        points.append(x_a + np.outer(frac, x_b - x_a))
+    return np.concatenate(times), np.vstack(points)

@@ -16,12 +16,14 @@ the design of spec 2.3, documented in :func:`min_jerk_join`.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike
 
+from ..core.limits import Limits, check_limits_argument, time_scaled
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
 from ._join_result import (  # noqa: F401  (re-exported)
@@ -32,7 +34,7 @@ from ._join_result import (  # noqa: F401  (re-exported)
     JoinQP,
     JoinResult,
 )
-from ._timeline import GAP_SPEED_BAND, Timeline, layout_timeline
+from ._timeline import GAP_SPEED_BAND, Timeline, bridge_points, layout_timeline
 
 __all__ = ["GAP_SPEED_BAND", "MODIFIED_DEFAULTS", "PRIMITIVES", "JoinQP", "JoinResult",
            "Timeline", "jerk_cost", "linear_join", "min_jerk_join"]
@@ -46,17 +48,21 @@ def _banded(coeffs: Sequence[float], rows: int, cols: int) -> sp.csr_matrix:
                     shape=(rows, cols), format="csr")
 
 
-def _fit_rows(timeline: Timeline) -> tuple[sp.csr_matrix, np.ndarray]:
+def _fit_rows(timeline: Timeline, bridge: tuple[np.ndarray, np.ndarray] | None = None
+              ) -> tuple[sp.csr_matrix, np.ndarray]:
     """B-spline weights of every partial-path time stamp, shape (P, M), and the points (P, D).
 
     On segment ``j`` at local time ``s`` in [0, 1) the weights of ``c_j .. c_{j+3}`` are
     ``((1-s)^3, 3s^3 - 6s^2 + 4, -3s^3 + 3s^2 + 3s + 1, s^3) / 6`` (de Boor 1978).
+    ``bridge`` (times, points) appends gap points (:func:`~._timeline.bridge_points`).
     """
     n, m = timeline.n_samples, timeline.n_samples + 2
     times = np.concatenate([t0 + p_t - p_t[0] for (t0, _), (p_t, _) in
                             zip(timeline.intervals, timeline.paths)] + [np.empty(0)])
     points = (np.vstack([p_x for _, p_x in timeline.paths]) if timeline.paths
               else np.empty((0, timeline.start.size)))
+    if bridge is not None:
+        times, points = np.r_[times, bridge[0]], np.vstack([points, bridge[1]])
     u = np.clip(times / timeline.dt, 0.0, n - 1)
     seg = np.minimum(np.floor(u).astype(int), n - 2)
     s = u - seg
@@ -68,7 +74,8 @@ def _fit_rows(timeline: Timeline) -> tuple[sp.csr_matrix, np.ndarray]:
     return op, points
 
 
-def _build_qp(timeline: Timeline, h: float, lam: float) -> JoinQP:
+def _build_qp(timeline: Timeline, h: float, lam: float,
+              bridge: tuple[np.ndarray, np.ndarray] | None = None) -> JoinQP:
     n, m = timeline.n_samples, timeline.n_samples + 2
     jerk_op = _banded([-1.0, 3.0, -3.0, 1.0], n - 1, m)
     pos, vel = _banded([1 / 6, 4 / 6, 1 / 6], n, m), _banded([-0.5, 0.0, 0.5], n, m)
@@ -77,8 +84,9 @@ def _build_qp(timeline: Timeline, h: float, lam: float) -> JoinQP:
     constraint_op = sp.vstack([op[[k]] for k in ends for op in (pos, vel, acc)], format="csr")
     zero = np.zeros_like(timeline.start)
     rhs = np.vstack([timeline.start, zero, zero, timeline.goal, zero, zero])
-    fit_op, fit_target = _fit_rows(timeline)
-    return JoinQP(h, lam, jerk_op, fit_op, fit_target, constraint_op, rhs)
+    fit_op, fit_target = _fit_rows(timeline, bridge)
+    n_bridge = 0 if bridge is None else int(bridge[0].size)
+    return JoinQP(h, lam, jerk_op, fit_op, fit_target, constraint_op, rhs, n_bridge)
 
 
 def _solve_qp(qp: JoinQP) -> np.ndarray:
@@ -153,7 +161,8 @@ def min_jerk_join(partial_paths: Sequence[Trajectory | tuple[ArrayLike, ArrayLik
                   dt: float | None = None, lam: float = 1e4, min_gap_steps: int = 3,
                   speed: float | None = None, time_scale: float | None = None,
                   speed_band: float = GAP_SPEED_BAND,
-                  min_time_scale: float | None = None) -> JoinResult:
+                  min_time_scale: float | None = None, limits: Limits | None = None,
+                  policy: str = "scale", min_samples: int | None = None) -> JoinResult:
     r"""Join partial paths into one rest-to-rest trajectory of minimal squared jerk.
 
     Timeline (spec 2.3): the partial paths keep their own time stamps and are laid end to
@@ -224,6 +233,22 @@ def min_jerk_join(partial_paths: Sequence[Trajectory | tuple[ArrayLike, ArrayLik
     speed_band : float, default 1.5
         Gap speeds are held within ``[1 / speed_band, speed_band]`` times the pace of all
         partial paths together (``inf``: no band, the plain spec 2.3 rule).
+    limits : Limits, optional
+        Bounds the joined movement must respect (``None``: no check, the plain join).
+        Workspace box [DES]: if the join leaves ``[lower, upper]``, every gap is bridged by
+        straight-line points (:func:`~motorbase.database._timeline.bridge_points`, one per
+        unit of normalised time, fitted with the weight ``lam`` of the path points) and the
+        QP solved again -- a segment between two points in the box stays in it, so the
+        bridge no longer carries the paths' acceleration across a long gap; still outside
+        -> :class:`~motorbase.errors.InfeasibleMovementError`. Derivative bounds: time
+        re-parametrisation -- the timeline (paths' time stamps, gaps, time scale) is
+        stretched by ``k = max(1, r_v, sqrt(r_a), cbrt(r_j))`` (:class:`~motorbase.Limits`)
+        and the QP solved on the same ``dt`` grid, re-checked until it holds.
+    policy : {"scale", "raise"}
+        ``"raise"``: refuse instead of stretching time.
+    min_samples : int, optional
+        Lengthen the lead-out gap so the grid has at least this many samples (``>= 8``)
+        instead of raising for a very short movement.
 
     Returns
     -------
@@ -235,23 +260,70 @@ def min_jerk_join(partial_paths: Sequence[Trajectory | tuple[ArrayLike, ArrayLik
     ParameterError
         On inconsistent dimensions, non-finite values, a grid of fewer than 8 samples,
         negative ``lam``, or gaps whose duration cannot be derived.
+    InfeasibleMovementError
+        With ``limits``: the join cannot stay in the workspace box, or (``policy="raise"``)
+        breaks a derivative bound.
     """
     lam = float(lam)
     if np.isnan(lam) or lam < 0:
         raise ParameterError(f"lam must be >= 0 (or inf for hard via points), got {lam!r}")
-    timeline = layout_timeline(partial_paths, start, goal, dt, min_gap_steps, speed, speed_band)
+    if min_time_scale is not None and (not np.isfinite(min_time_scale) or min_time_scale < 0):
+        raise ParameterError(f"min_time_scale must be a non-negative number of seconds, "
+                             f"got {min_time_scale!r}")
+    if min_samples is not None and (isinstance(min_samples, bool) or
+                                    int(min_samples) != min_samples or min_samples < 8):
+        raise ParameterError(f"min_samples must be an integer >= 8, got {min_samples!r}")
+    limits = check_limits_argument(limits)
+    base = layout_timeline(partial_paths, start, goal, dt, min_gap_steps, speed, speed_band)
+    if limits is None:
+        return _join(base, 1.0, lam, time_scale, min_time_scale, min_samples, None)
+    stretched = [(t, x) for t, x in base.paths]
+
+    def make(k: float) -> JoinResult:
+        timeline = base if k == 1.0 else layout_timeline(
+            [(k * t, x) for t, x in stretched], base.start, base.goal, base.dt, min_gap_steps,
+            None if speed is None else speed / k, speed_band)
+        return _join(timeline, k, lam, time_scale, min_time_scale, min_samples, limits)
+
+    results: dict[float, JoinResult] = {}
+
+    def make_trajectory(k: float) -> Trajectory:
+        results[k] = make(k)
+        return results[k].trajectory
+
+    _, k = time_scaled(make_trajectory, limits, policy, "joined movement")
+    return replace(results[k], trajectory=results[k].trajectory.with_meta(time_scale=k))
+
+
+def _join(timeline: Timeline, k: float, lam: float, time_scale: float | None,
+          min_time_scale: float | None, min_samples: int | None,
+          limits: Limits | None) -> JoinResult:
+    """One solve of the join on ``timeline`` (stretched by ``k``), workspace-guarded with
+    ``limits`` (see :func:`min_jerk_join`)."""
+    if min_samples is not None and timeline.n_samples < min_samples:
+        extra = (min_samples - timeline.n_samples) * timeline.dt
+        timeline = replace(timeline, n_samples=int(min_samples),
+                           gaps=timeline.gaps[:-1] + (timeline.gaps[-1] + extra,))
     if timeline.n_samples < 8:
         raise ParameterError(f"the joined trajectory would have {timeline.n_samples} samples "
-                             f"at dt = {timeline.dt} s; at least 8 are needed -- use a smaller dt")
-    unit = _time_scale(timeline, time_scale)
+                             f"at dt = {timeline.dt} s; at least 8 are needed -- use a smaller "
+                             "dt (min_jerk_join(dt=), synthesize(dt=)) or min_samples=")
+    unit = _time_scale(timeline, None if time_scale is None else k * time_scale)
     if min_time_scale is not None:
-        if not np.isfinite(min_time_scale) or min_time_scale < 0:
-            raise ParameterError(f"min_time_scale must be a non-negative number of seconds, "
-                                 f"got {min_time_scale!r}")
-        unit = max(unit, float(min_time_scale))
+        unit = max(unit, k * float(min_time_scale))
     qp = _build_qp(timeline, timeline.dt / unit, lam)
-    c = _solve_qp(qp)
-    return _result(c, qp, timeline)
+    result = _result(_solve_qp(qp), qp, timeline)
+    if limits is None or (limits.lower is None and limits.upper is None):
+        return result
+    if not limits.check(result.trajectory).in_workspace:
+        bridge = bridge_points(timeline, unit)
+        if bridge[0].size:
+            qp = _build_qp(timeline, timeline.dt / unit, lam, bridge)
+            result = _result(_solve_qp(qp), qp, timeline)
+        report = limits.check(result.trajectory)
+        if not report.in_workspace:
+            raise report.error("joined movement (gaps bridged)")
+    return result
 
 
 def _time_scale(timeline: Timeline, time_scale: float | None) -> float:
@@ -272,7 +344,7 @@ def _result(c: np.ndarray, qp: JoinQP, timeline: Timeline) -> JoinResult:
     yd = (c[2:] - c[:-2]) / (2.0 * dt)
     ydd = (c[2:] - 2.0 * c[1:-1] + c[:-2]) / dt**2
     jerk = float(np.sum((qp.jerk_op @ c) ** 2)) / dt**5
-    dev = qp.fit_op @ c - qp.fit_target
+    dev = (qp.fit_op @ c - qp.fit_target)[: qp.fit_op.shape[0] - qp.n_bridge]
     rmse = float(np.sqrt(np.mean(np.sum(dev**2, axis=1)))) if dev.size else 0.0
     lam = qp.lam if np.isfinite(qp.lam) else "inf"          # meta stays JSON
     traj = Trajectory(t, y, yd, ydd, {"name": "min_jerk_join", "lam": lam,

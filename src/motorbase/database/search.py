@@ -26,10 +26,11 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike
 from scipy.sparse.csgraph import dijkstra
 
+from ..core.limits import DEFAULT_FACTOR, DEFAULT_MARGIN, Limits
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
 from .graphs import TransitionGraphs
-from .states import StateScaler, frame_states
+from .states import StateScaler, demo_limits, frame_states
 from .tree import SUGGESTED_MIXED_SPREAD, MotionTree
 
 __all__ = ["SearchIndex", "SearchResult", "edge_costs", "find_partial_paths"]
@@ -49,12 +50,17 @@ class SearchIndex:
         Raw ``[x; xdot]`` -> the scaled state space of the tree.
     dt : float
         Sampling step of the indexed clips (s).
+    limits : Limits or None
+        Limits derived from the indexed clips (:meth:`Limits.from_demonstrations`, factor
+        and margin as built, default 1.5 and 10 %); :func:`~motorbase.database.synthesize`
+        applies them by default. None for an index saved without them.
     """
 
     tree: MotionTree
     graphs: TransitionGraphs
     scaler: StateScaler
     dt: float
+    limits: Limits | None = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
@@ -63,7 +69,9 @@ class SearchIndex:
         if stored.scaler is None or "dt" not in stored.params:
             raise ParameterError(f"index {stored.name!r} has no state scaler or dt; rebuild it "
                                  "with motorbase.database.build_index")
-        return cls(stored.tree, stored.graphs, stored.scaler, float(stored.params["dt"]))
+        stored_limits = stored.params.get("limits")
+        return cls(stored.tree, stored.graphs, stored.scaler, float(stored.params["dt"]),
+                   None if stored_limits is None else Limits.from_dict(stored_limits))
 
     @classmethod
     def from_store(cls, store: Any, name: str = "default") -> SearchIndex:
@@ -74,19 +82,23 @@ class SearchIndex:
     def build(cls, trajectories: Sequence[Trajectory], dt: float | None = None,
               scaling: str = "block", velocity_weight: float = 1.0,
               mixed_spread: float | None = SUGGESTED_MIXED_SPREAD,
+              limit_factor: float = DEFAULT_FACTOR, limit_margin: float = DEFAULT_MARGIN,
               **tree_params: Any) -> SearchIndex:
-        """Build in memory from trajectories (no store): states, tree, graphs.
+        """Build in memory from trajectories (no store): states, tree, graphs, limits.
 
         ``tree_params`` go to :meth:`MotionTree.build` (``split``, ``epsilon`` ...);
         ``mixed_spread`` as in :func:`~motorbase.database.build_index` (on by default for a
-        search database; ``None`` gives the spec's stopping rule).
+        search database; ``None`` gives the spec's stopping rule); ``limit_factor`` and
+        ``limit_margin`` to :meth:`Limits.from_demonstrations` of the clips (at ``dt``).
         """
+        trajectories = list(trajectories)
+        limits = demo_limits(trajectories, dt, limit_factor, limit_margin)
         frames = frame_states(trajectories, dt=dt, scaling=scaling,
                               velocity_weight=velocity_weight)
         tree = MotionTree.build(frames.states, clip_ids=frames.clip_ids,
                                 frame_index=frames.frame_index, positions=frames.positions,
                                 mixed_spread=mixed_spread, **tree_params)
-        return cls(tree, TransitionGraphs.build(tree), frames.scaler, frames.dt)
+        return cls(tree, TransitionGraphs.build(tree), frames.scaler, frames.dt, limits)
 
     def state(self, position: ArrayLike, velocity: ArrayLike | None = None) -> np.ndarray:
         """Scaled state (2 D,) of a position (D,) or raw state (2 D,); velocity default 0."""

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.limits import DEFAULT_FACTOR, DEFAULT_MARGIN, Limits
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, SerializationError, TrajectoryError
 from .tree import SUGGESTED_MIXED_SPREAD
@@ -28,7 +29,7 @@ from .tree import SUGGESTED_MIXED_SPREAD
 if TYPE_CHECKING:  # pragma: no cover
     from .store import MotionStore, StoredIndex
 
-__all__ = ["SCALINGS", "FrameStates", "StateScaler", "build_index", "frame_states"]
+__all__ = ["SCALINGS", "FrameStates", "StateScaler", "build_index", "demo_limits", "frame_states"]
 
 SCALINGS = ("block", "dim")
 _DT_RTOL = 1e-6
@@ -238,10 +239,23 @@ def frame_states(trajs: Sequence[Trajectory], clip_ids: Sequence[int] | None = N
         scaler=scaler, dt=step)
 
 
+def demo_limits(trajs: Sequence[Trajectory], dt: float | None = None,
+                factor: float = DEFAULT_FACTOR, margin: float = DEFAULT_MARGIN) -> Limits:
+    """:meth:`Limits.from_demonstrations` of the clips as an index sees them (resampled to
+    ``dt`` if given): bounding box + ``margin`` x its size, peak derivatives x ``factor``."""
+    trajs = list(trajs)
+    if dt is not None:
+        trajs = [tr.resample(dt) for tr in trajs]
+    units = {str(tr.meta.get("units", "")) for tr in trajs}
+    return Limits.from_demonstrations(trajs, factor=factor, margin=margin,
+                                      units=units.pop() if len(units) == 1 else "")
+
+
 def build_index(store: MotionStore, name: str = "default", *,
                 clip_ids: Sequence[int] | None = None, kind: str | None = None,
                 dt: float | None = None, scaling: str = "block", velocity_weight: float = 1.0,
                 self_transitions: bool = True, mixed_spread: float | None = SUGGESTED_MIXED_SPREAD,
+                limit_factor: float = DEFAULT_FACTOR, limit_margin: float = DEFAULT_MARGIN,
                 **tree_params: Any) -> StoredIndex:
     """Build the tree and transition graphs of a store's clips and save them as ``name``.
 
@@ -255,6 +269,12 @@ def build_index(store: MotionStore, name: str = "default", *,
     reproduced to 1.8 % RMSE instead of 16 %; on the 10^5-frame benchmark, joins wider than
     1.5x their partial-path points: 1 of 40 queries instead of 2).
     Building reads only; the save is one transaction. Returns the saved index.
+
+    Limits [DES]: the index stores ``Limits.from_demonstrations`` of its clips (at ``dt``)
+    in ``params["limits"]``: the clips' bounding box widened by ``limit_margin`` (default
+    10 %) of its size on each side, and their peak per-dimension velocity, acceleration,
+    jerk and peak speed times ``limit_factor`` (default 1.5).
+    :func:`~motorbase.database.synthesize` applies them unless told otherwise.
 
     Raises
     ------
@@ -270,13 +290,15 @@ def build_index(store: MotionStore, name: str = "default", *,
     if not ids:
         what = f"clips of kind {kind!r}" if kind is not None else "clips"
         raise ParameterError(f"{store.path}: the store holds no {what}; import some first")
-    frames = frame_states(store.get_clips(ids), ids, dt=dt, scaling=scaling,
-                          velocity_weight=velocity_weight)
+    clips = store.get_clips(ids)
+    frames = frame_states(clips, ids, dt=dt, scaling=scaling, velocity_weight=velocity_weight)
+    limits = demo_limits(clips, dt, limit_factor, limit_margin)
     tree = MotionTree.build(frames.states, clip_ids=frames.clip_ids,
                             frame_index=frames.frame_index, positions=frames.positions,
                             mixed_spread=mixed_spread, **tree_params)
     graphs = TransitionGraphs.build(tree, self_transitions=self_transitions)
     params = {"dt": frames.dt, "kind": kind, "scaling": scaling,
-              "velocity_weight": velocity_weight}
+              "velocity_weight": velocity_weight, "limits": limits.to_dict(),
+              "limit_factor": limit_factor, "limit_margin": limit_margin}
     store.save_index(name, tree, graphs, params, frames.scaler)
     return store.load_index(name)

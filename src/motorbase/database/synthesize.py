@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.limits import Limits, check_limits_argument
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
 from ..primitives.dmp import DMP
@@ -34,6 +35,7 @@ __all__ = [
     "SynthesisReport",
     "as_search_index",
     "clip_duration",
+    "demo_pace",
     "join_nodes",
     "node_durations",
     "node_timeline",
@@ -67,6 +69,11 @@ class SynthesisReport:
         RMS distance of the joined trajectory to the node representatives (units).
     objective : float
         Optimal value of the joining QP.
+    time_scale : float
+        Time stretch the limits imposed on the join (1.0: none).
+    limit_check : dict or None
+        :meth:`~motorbase.core.limits.LimitCheck.to_dict` of the joined trajectory against
+        the limits applied (peak / bound ratios), None without limits.
     """
 
     partial_paths: list
@@ -82,6 +89,8 @@ class SynthesisReport:
     dmp_goal_error: float
     fidelity_rmse: float
     objective: float
+    time_scale: float = 1.0
+    limit_check: dict | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
@@ -255,9 +264,28 @@ def peak_jerk(traj: Trajectory) -> float:
     return float(np.max(np.linalg.norm(np.diff(traj.y, 3, axis=0), axis=1)) / dt**3)
 
 
+def demo_pace(index: SearchIndex) -> float:
+    """Mean speed of the indexed demonstrations (units/s), memoised per index.
+
+    ``sum_k n_k |vbar_k| / sum_k n_k`` over the nodes k of the deepest level, ``n_k`` their
+    frames and ``vbar_k`` their mean velocity (raw units, through the state scaler): at the
+    deepest level a node holds a short stretch of motion, so ``|vbar_k|`` is the speed
+    there, and the frame-weighted mean is the demonstrations' mean speed [DES].
+    """
+    if "pace" not in index._cache:
+        nodes = np.unique(index.tree.frame_nodes(index.tree.n_levels - 1))
+        d = index.scaler.n_position
+        vel = index.scaler.inverse_transform(index.tree.mean[nodes])[:, d:]
+        weights = index.tree.n_frames[nodes].astype(float)
+        index._cache["pace"] = float(np.sum(weights * np.linalg.norm(vel, axis=1))
+                                     / weights.sum())
+    return index._cache["pace"]
+
+
 def join_nodes(index: SearchIndex, partial_paths: list, level: int, start: np.ndarray,
                goal: np.ndarray, lam: float = 0.1, duration_rule: str = "velocity",
-               smoothing: float = SMOOTHING_FRACTION) -> JoinResult:
+               smoothing: float = SMOOTHING_FRACTION, dt: float | None = None,
+               limits: Limits | None = None, policy: str = "scale") -> JoinResult:
     """Join node sequences (global ids at ``level``) into one trajectory ``start`` -> ``goal``.
 
     The start and goal nodes are represented by ``start`` and ``goal`` themselves (the query
@@ -292,6 +320,17 @@ def join_nodes(index: SearchIndex, partial_paths: list, level: int, start: np.nd
     (fit RMSE 0.24 there: long multi-clip results were over-smoothed); weighting points by
     the time they represent (quadrature of ``int |y - x|^2 dt``): 0.92x / 2.5 % at the
     deepest level, 0.92x at level 6. ``smoothing = 0`` restores the node-spacing unit.
+
+    Gaps between paths without a speed of their own (paths of one node, a single point)
+    are timed by distance at the demonstrations' pace, :func:`demo_pace` [DES] -- before,
+    by ``|goal - start|`` over the nodes' dwell times, which made a 3.5 m jump of the
+    issue-11 example last 0.08 s (84 m/s; the demonstrations' peak is 0.93 m/s). A
+    rest-to-rest join of distance ``L`` in ``L / v_pace`` peaks at ``1.875 v_pace``
+    (minimum jerk), about the demonstrations' own peak for reaching motions. The grid has
+    at least 8 samples (a very short movement gets a longer lead-out instead of an error).
+    ``dt`` is the grid step (default the index's), ``limits`` / ``policy`` go to
+    :func:`~motorbase.database.join.min_jerk_join` (workspace-guarded bridges, time
+    re-parametrisation).
     """
     if not np.isfinite(smoothing) or smoothing < 0:
         raise ParameterError(f"smoothing must be a non-negative fraction of the clips' "
@@ -309,16 +348,20 @@ def join_nodes(index: SearchIndex, partial_paths: list, level: int, start: np.nd
     x1[-1] = goal
     if t1.size > 1:
         t1[-1] += _REST_FRACTION * durations[last[-1]]
-    total = float(sum(durations[np.asarray(p)].sum() for p in partial_paths))
-    speed = max(float(np.linalg.norm(goal - start)), 1e-12) / max(total, index.dt)
-    return min_jerk_join(timed, start=start, goal=goal, dt=index.dt, lam=lam, speed=speed,
-                         min_time_scale=smoothing * clip_duration(index))
+    pace = demo_pace(index)
+    if not pace > 0:     # demonstrations that never move: the old dwell-time rule
+        total = float(sum(durations[np.asarray(p)].sum() for p in partial_paths))
+        pace = max(float(np.linalg.norm(goal - start)), 1e-12) / max(total, index.dt)
+    return min_jerk_join(timed, start=start, goal=goal, dt=index.dt if dt is None else dt,
+                         lam=lam, speed=pace, min_time_scale=smoothing * clip_duration(index),
+                         limits=limits, policy=policy, min_samples=8)
 
 
 def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, *,
                index: str = "default", lam: float = 0.1, max_climb: int | None = None,
                duration_rule: str = "velocity", primitive: str = "modified",
-               dmp: DMP | ModifiedDMP | None = None, smoothing: float = SMOOTHING_FRACTION
+               dmp: DMP | ModifiedDMP | None = None, smoothing: float = SMOOTHING_FRACTION,
+               dt: float | None = None, limits: Any = "index", policy: str = "scale"
                ) -> tuple[Trajectory, DMP | ModifiedDMP, SynthesisReport]:
     """A new movement from ``start`` to ``goal`` built from the database (spec 2.2 steps 1-5).
 
@@ -361,6 +404,19 @@ def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, 
         Floor of the join's time scale, as a fraction of the clips' median duration
         (:func:`join_nodes`). Discovery, deepest level, 180 new movements: peak jerk 0.74x
         median, 0.89x max the demonstrations' (rollout 0.76x, 0.88x); 3.4x, 8.7x with 0.
+    dt : float, optional
+        Grid step of the joined trajectory (s); default the index's sampling step.
+    limits : "index", Limits, None or False, default "index"
+        What the new movement must respect. ``"index"``: the limits the index derived
+        from its demonstrations (:attr:`SearchIndex.limits`, see
+        :func:`~motorbase.database.build_index`: bounding box + 10 % margin, peak
+        velocity / speed / acceleration / jerk x 1.5; an index saved without them gets no
+        check). A :class:`~motorbase.Limits` overrides them; ``None`` or ``False``
+        disables the check (the plain join). A movement too fast is time-stretched
+        (:func:`~motorbase.database.join.min_jerk_join`), one leaving the box is bridged
+        inside it or refused.
+    policy : {"scale", "raise"}
+        ``"raise"``: refuse a movement that breaks a derivative bound instead of stretching.
 
     Returns
     -------
@@ -375,15 +431,24 @@ def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, 
     ParameterError
         Bad start/goal shapes or values, an empty or unknown index, or an unreachable goal
         within ``max_climb``.
+    InfeasibleMovementError
+        The movement would leave the workspace box (e.g. a start or goal outside it), or
+        break a derivative bound with ``policy="raise"``.
     """
     idx = as_search_index(source, index)
+    if isinstance(limits, str):
+        if limits != "index":
+            raise ParameterError(f"limits must be 'index', a Limits, None or False, "
+                                 f"got {limits!r}")
+        limits = idx.limits
+    limits = check_limits_argument(limits)
     d = idx.scaler.n_position
     s_a, s_b = idx.state(start), idx.state(goal)
     x_a = np.asarray(start, dtype=float).reshape(-1)[:d]
     x_b = np.asarray(goal, dtype=float).reshape(-1)[:d]
     found: SearchResult = find_partial_paths(idx, None, s_a, s_b, level, max_climb)
     joined = join_nodes(idx, found.partial_paths, found.level, x_a, x_b, lam, duration_rule,
-                        smoothing)
+                        smoothing, dt, limits, policy)
     traj = joined.trajectory
     encoded = joined.to_dmp(primitive=primitive, template=dmp)
     rollout = encoded.rollout()
@@ -395,6 +460,8 @@ def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, 
         dmp_peak_jerk=peak_jerk(rollout),
         goal_error=float(np.linalg.norm(traj.y[-1] - x_b)),
         dmp_goal_error=float(np.linalg.norm(rollout.y[-1] - x_b)),
-        fidelity_rmse=joined.fidelity_rmse, objective=joined.objective)
+        fidelity_rmse=joined.fidelity_rmse, objective=joined.objective,
+        time_scale=float(joined.trajectory.meta.get("time_scale", 1.0)),
+        limit_check=None if limits is None else limits.check(traj).to_dict())
     return traj.with_meta(name="synthesized", level=found.level,
                           found_level=found.found_level), encoded, report
