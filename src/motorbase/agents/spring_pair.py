@@ -45,6 +45,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.limits import Limits, check_limits_argument, refuse_outside
 from ..errors import ParameterError, TrajectoryError
 from ..primitives._base import as_positive
 from ._etdrk4 import _etd_weights, _integrate
@@ -205,7 +206,8 @@ class SpringPair:
                  yd0: ArrayLike | None = None,
                  avoidance: Sequence[ForceField | None] | None = None,
                  rho: ArrayLike | None = None, feedforward: ArrayLike | None = None,
-                 interaction: InteractionTerm | None = None) -> PairRollout:
+                 interaction: InteractionTerm | None = None,
+                 limits: Limits | None = None) -> PairRollout:
         """Simulate ``B`` pairs over the plans' grid (no Python loop over the batch).
 
         Parameters
@@ -224,6 +226,14 @@ class SpringPair:
             (time-indexed) or (B, T, 2, n).
         interaction : InteractionTerm, optional
             Instead of ``rho``/``feedforward``: a term that may change during the trial.
+        limits : Limits, optional
+            Bounds each agent's executed path must respect (per dimension n; derivatives by
+            finite differences of the positions, :meth:`~motorbase.Limits.check_batch`).
+            The coupled pair is not self-similar under a time stretch (spring ``k``, mass
+            ``m`` and the obstacle fields keep their time constants), so a violating
+            rollout is refused, not scaled: :class:`~motorbase.errors.InfeasibleMovementError`
+            names the agent (and member) and the stretch ``k`` its path alone would need --
+            plan slower (``tau`` times ``k``) and simulate again. ``None``: no check.
 
         Returns
         -------
@@ -236,6 +246,8 @@ class SpringPair:
             at the start with ``k d > 0`` (eq. 2.2 has no direction there).
         TrajectoryError
             If the agents come to coincide during the simulation.
+        InfeasibleMovementError
+            With ``limits``: an agent's path breaks them.
         """
         p1, p2 = _check_plans(plans, self.dt)
         n_steps, n = p1.n_steps, p1.n_dims
@@ -258,6 +270,10 @@ class SpringPair:
         out = _integrate(self._weights, p1, p2, self.alpha, self.beta, y, z, coupling, n_steps)
         t = self.dt * np.arange(n_steps)
         arrays = [np.moveaxis(a, 0, 1) for a in out]          # (B, T, ...)
+        if limits is not None:
+            paths = np.moveaxis(arrays[0], 2, 1).reshape(-1, n_steps, n)   # (B * 2, T, n)
+            refuse_outside(check_limits_argument(limits), paths, np.full(paths.shape[0], self.dt),
+                           "agent path (member * 2 + agent)")
         if not batched:
             arrays, d = [a[0] for a in arrays], d[0]
         return PairRollout(t, *arrays, rest_length=d)

@@ -39,12 +39,15 @@ from .trajectory import Trajectory
 
 __all__ = [
     "DEFAULT_FACTOR",
+    "batch_time_scaled",
     "DEFAULT_MARGIN",
     "DERIVATIVE_KINDS",
     "LimitCheck",
     "Limits",
     "check_limits_argument",
     "jerk_of",
+    "pose_view",
+    "refuse_outside",
     "time_scaled",
     "time_scaled_copy",
 ]
@@ -280,6 +283,49 @@ class Limits:
         k = max([1.0] + [r ** (1.0 / DERIVATIVE_KINDS[kind]) for kind, r in ratios.items()])
         return LimitCheck(ratios, dims, times, excess, wdim, wtime, float(k), rtol)
 
+    def check_batch(self, y: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Time stretches and workspace excesses of B uniformly sampled position series.
+
+        Parameters
+        ----------
+        y : ndarray, shape (B, T, D)
+            Positions (a ``rollout_batch`` result), T >= 2.
+        steps : ndarray, shape (B,)
+            Sampling step of each member (s).
+
+        Returns
+        -------
+        factors : ndarray, shape (B,)
+            ``k_b = max(1, r_v, r_s, sqrt(r_a), cbrt(r_j))`` per member, the derivatives by
+            repeated ``numpy.gradient`` of the positions (central differences, first order
+            at the ends) -- positions are all a batch returns.
+        excess : ndarray, shape (B,)
+            Largest distance outside the box per member (0 inside).
+        """
+        y = np.asarray(y, dtype=float)
+        h = np.asarray(steps, dtype=float).reshape(-1, 1, 1)
+        batch, _, d = y.shape
+        factors = np.ones(batch)
+        deriv = y
+        for kind, power in (("velocity", 1), ("acceleration", 2), ("jerk", 3)):
+            deriv = np.gradient(deriv, axis=1) / h
+            b = self.bound(kind, d)
+            if b is not None:
+                factors = np.maximum(factors, (np.abs(deriv) / b).max(axis=(1, 2)) ** (1 / power))
+            if kind == "velocity" and self.speed is not None:
+                speed = np.linalg.norm(deriv, axis=2).max(axis=1) / self.speed
+                factors = np.maximum(factors, speed)
+            if kind == "velocity" and self.acceleration is None and self.jerk is None:
+                break
+            if kind == "acceleration" and self.jerk is None:
+                break
+        out = np.zeros(batch)
+        for name, sign in (("lower", -1.0), ("upper", 1.0)):
+            b = self.bound(name, d)
+            if b is not None:
+                out = np.maximum(out, (sign * (y - b)).max(axis=(1, 2)))
+        return factors, out
+
     def scale_factor(self, traj: Trajectory) -> float:
         """Smallest ``k >= 1`` so that ``t -> k t`` brings every derivative within its bound.
 
@@ -288,7 +334,8 @@ class Limits:
         """
         return self.check(traj).factor
 
-    def enforce(self, traj: Trajectory, policy: str = "scale", what: str = "movement") -> Trajectory:
+    def enforce(self, traj: Trajectory, policy: str = "scale",
+                what: str = "movement") -> Trajectory:
         """``traj`` if within the limits, else its time-scaled copy (or an error).
 
         Parameters
@@ -339,7 +386,8 @@ class Limits:
             raise ParameterError(f"factor must be >= 1 (a bound below the demos' peak would "
                                  f"refuse the demos themselves), got {factor!r}")
         if not np.isfinite(margin) or margin < 0.0:
-            raise ParameterError(f"margin must be >= 0 (a fraction of the box size), got {margin!r}")
+            raise ParameterError(f"margin must be >= 0 (a fraction of the box size), "
+                                 f"got {margin!r}")
         d = trajs[0].n_dims
         for i, tr in enumerate(trajs):
             if tr.n_dims != d:
@@ -394,13 +442,57 @@ def _check_policy(policy: str) -> None:
 
 
 def check_limits_argument(limits: Any, name: str = "limits") -> Limits | None:
-    """``None`` / ``False`` -> None; a :class:`Limits` -> itself; anything else -> ParameterError."""
+    """``None`` / ``False`` -> None; a :class:`Limits` -> itself; else ParameterError."""
     if limits is None or limits is False:
         return None
     if not isinstance(limits, Limits):
         raise ParameterError(f"{name} must be a motorbase.Limits or None, got "
                              f"{type(limits).__name__}")
     return limits
+
+
+def refuse_outside(limits: Limits, y: np.ndarray, steps: np.ndarray, what: str = "member",
+                   factors: np.ndarray | None = None, excess: np.ndarray | None = None) -> None:
+    """Raise :class:`InfeasibleMovementError` naming the worst of B series that break
+    ``limits`` (:meth:`Limits.check_batch`; ``y`` (B, T, D), ``steps`` (B,) s); else return."""
+    steps = np.asarray(steps, dtype=float)
+    if factors is None or excess is None:
+        factors, excess = limits.check_batch(y, steps)
+    if not (np.any(excess > 0) or np.any(factors > 1.0 + CHECK_RTOL)):
+        return
+    b = int(np.argmax(excess)) if np.any(excess > 0) else int(np.argmax(factors))
+    member = Trajectory(float(steps[b]) * np.arange(y.shape[1]), y[b])
+    report = limits.check(member)
+    raise report.error(f"{what} {b}") if not report.ok else InfeasibleMovementError(
+        f"{what} {b} breaks a limit (time stretch needed: k = {factors[b]:.4g})",
+        limit="velocity", factor=float(factors[b]))
+
+
+def batch_time_scaled(y: np.ndarray, taus: np.ndarray, step: Callable[[np.ndarray], np.ndarray],
+                      rerun: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                      limits: Limits | None, policy: str = "scale",
+                      max_rounds: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """Per-member time stretching of a batch rollout until :meth:`Limits.check_batch` holds.
+
+    ``y`` (B, T, D) positions, ``taus`` (B,) their time scalings, ``step(taus)`` the members'
+    sampling steps, ``rerun(new_taus, k)`` the batch again with ``tau_b k_b`` (start
+    velocities divided by ``k_b``). Returns the positions and the taus used.
+    """
+    _check_policy(policy)
+    taus = np.asarray(taus, dtype=float)
+    if limits is None:
+        return y, taus
+    k = np.ones(taus.size)
+    for round_ in range(max_rounds + 1):
+        factors, excess = limits.check_batch(y, step(taus * k))
+        bad = factors > 1.0 + CHECK_RTOL
+        if not bad.any() and not np.any(excess > 0):
+            return y, taus * k
+        if policy == "raise" or round_ == max_rounds or np.any(excess > 0):
+            refuse_outside(limits, y, step(taus * k), "batch member", factors, excess)
+        k = np.where(bad, k * factors * (1.0 + 10.0 ** (round_ - 5)), k)
+        y = rerun(taus * k, k)
+    return y, taus * k   # pragma: no cover - the loop returns or raises
 
 
 def time_scaled_copy(traj: Trajectory, k: float) -> Trajectory:
@@ -415,9 +507,31 @@ def time_scaled_copy(traj: Trajectory, k: float) -> Trajectory:
     return Trajectory(t0 + k * (traj.t - t0), traj.y, traj.yd / k, traj.ydd / k ** 2, meta)
 
 
+def pose_view(traj: Trajectory, n_position: int = 0) -> Trajectory:
+    """What limits see of a pose trajectory ``[p (P), q (4)]``: shape (T, P + 3).
+
+    Columns ``0 .. P-1``: the positions with their ``yd``, ``ydd``. Columns ``P .. P+2``:
+    the angular part -- velocity ``omega = 2 Im(qd q*)`` (rad/s, world frame,
+    :func:`~motorbase.core.quaternion.angular_velocity`), acceleration
+    ``numpy.gradient(omega, t)`` (rad/s^2), jerk by :func:`jerk_of` (rad/s^3); the
+    "position" of those columns is 0 (orientations have no box: give ``lower``/``upper``
+    ``-inf``/``inf`` there). ``speed`` then bounds the norm over all P + 3 columns.
+    """
+    from .quaternion import angular_velocity
+
+    p = int(n_position)
+    omega = angular_velocity(traj.y[:, p:p + 4], traj.yd[:, p:p + 4])
+    omega_dot = np.gradient(omega, traj.t, axis=0)
+    zeros = np.zeros_like(omega)
+    return Trajectory(traj.t, np.hstack([traj.y[:, :p], zeros]),
+                      np.hstack([traj.yd[:, :p], omega]), np.hstack([traj.ydd[:, :p], omega_dot]))
+
+
 def time_scaled(make: Callable[[float], Trajectory], limits: Limits | None,
                 policy: str = "scale", what: str = "movement", first: Trajectory | None = None,
-                max_rounds: int = 8) -> tuple[Trajectory, float]:
+                max_rounds: int = 8,
+                view: Callable[[Trajectory], Trajectory] | None = None
+                ) -> tuple[Trajectory, float]:
     """Generate with ``make(k)`` (``k`` = time stretch, 1 = as asked) until within ``limits``.
 
     For generators that are only approximately self-similar under a time stretch (a DMP
@@ -425,6 +539,8 @@ def time_scaled(make: Callable[[float], Trajectory], limits: Limits | None,
     the result is checked again and ``k`` multiplied by the new factor times
     ``1 + 10^(r - 5)`` in round r = 0, 1, ... (a growing overshoot, so a ratio that stays a
     hair above 1 converges) until the check passes (at most ``max_rounds`` rounds).
+
+    ``view`` maps a generated trajectory to what is checked (e.g. :func:`pose_view`).
 
     Returns
     -------
@@ -441,7 +557,11 @@ def time_scaled(make: Callable[[float], Trajectory], limits: Limits | None,
     traj = make(1.0) if first is None else first
     if limits is None:
         return traj, 1.0
-    report = limits.check(traj)
+
+    def check(tr: Trajectory) -> LimitCheck:
+        return limits.check(tr if view is None else view(tr))
+
+    report = check(traj)
     k = 1.0
     for round_ in range(max_rounds):
         if report.ok:
@@ -450,7 +570,7 @@ def time_scaled(make: Callable[[float], Trajectory], limits: Limits | None,
             raise report.error(what)
         k *= report.factor * (1.0 + 10.0 ** (round_ - 5))   # overshoot 1e-5, 1e-4, ...
         traj = make(k)
-        report = limits.check(traj)
+        report = check(traj)
     if report.ok:
         return traj, k
     raise report.error(f"{what} (after time stretching by {k:.4g})")

@@ -26,6 +26,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.limits import Limits, check_limits_argument, refuse_outside
 from ..errors import ParameterError
 from .ilc import Repetition
 from .terms import PhaseCoupling, coupling_response
@@ -91,6 +92,14 @@ class CoupledArmsPlant:
         Same-trial feedback ``K_fb`` (coupling units per error unit); 0 disables it.
     sensor : callable, optional
         ``sensor(k, e_k) -> e_k`` hook (fault injection).
+    limits, policy : Limits, {"scale", "raise"}, optional
+        Bounds on the commanded (reference) paths of every arm. At construction each DMP's
+        uncoupled rollout is checked (:meth:`motorbase.DMP.rollout` with ``limits``) and
+        ``tau`` stretched by the largest ``k`` needed (``"raise"``: refused); the ILC phase
+        grid stays ``nominal_tau``'s. During learning the coupled commands (B, T, A, D) of
+        every :meth:`simulate` are checked (finite differences) and refused with
+        :class:`~motorbase.errors.InfeasibleMovementError` -- a learned coupling that asks
+        for more than the robot can do stops the loop instead of being clipped.
     """
 
     def __init__(self, dmps: Sequence[Any], env: Any, source: Any, tau: float | None = None,
@@ -99,8 +108,10 @@ class CoupledArmsPlant:
                  goal_changes: Sequence[GoalChange | None] | None = None,
                  extra_couplings: Sequence[Any] | None = None, mode: str = "velocity",
                  kappa: float | None = None, feedback_gain: ArrayLike = 0.0,
-                 sensor: Sensor | None = None) -> None:
+                 sensor: Sensor | None = None, limits: Limits | None = None,
+                 policy: str = "scale") -> None:
         self.dmps = [getattr(d, "position", d) for d in dmps]
+        self.limits, self.policy = check_limits_argument(limits), policy
         n_agents = len(self.dmps)
         if n_agents != env.n_arms or source.n_agents != n_agents:
             raise ParameterError(f"{n_agents} DMPs, {env.n_arms} arms and an error source for "
@@ -117,6 +128,11 @@ class CoupledArmsPlant:
                       for d, g in zip(self.dmps, goals or [None] * n_agents)]
         self.y0s = [d.y0_ if y is None else np.asarray(y, float)
                     for d, y in zip(self.dmps, y0s or [None] * n_agents)]
+        if self.limits is not None:     # stretch tau so every arm's plan is within limits
+            k = max(float(d.rollout(y0=y, goal=g, tau=self.tau, dt=self.dt, limits=self.limits,
+                                    policy=policy).meta.get("time_scale", 1.0))
+                    for d, y, g in zip(self.dmps, self.y0s, self.goals))
+            self.tau *= k
         self.goal_changes = list(goal_changes or [None] * n_agents)
         self.extra = list(extra_couplings or [None] * n_agents)
         self.mode, self.kappa = mode, kappa
@@ -149,7 +165,7 @@ class CoupledArmsPlant:
                       nominal_tau=self.nominal_tau, goals=self.goals, y0s=self.y0s,
                       goal_changes=self.goal_changes, extra_couplings=self.extra,
                       mode=self.mode, kappa=self.kappa, feedback_gain=self.feedback,
-                      sensor=self.sensor)
+                      sensor=self.sensor, limits=self.limits, policy=self.policy)
         kwargs.update(changes)
         return CoupledArmsPlant(**kwargs)
 
@@ -229,6 +245,10 @@ class CoupledArmsPlant:
     def simulate(self, couplings: np.ndarray, feedback: bool = True):
         """Simulate couplings (B, M, m); return the record, errors (B, T, m) and the stop index."""
         ref_p, ref_v = self.references(couplings)
+        if self.limits is not None:
+            b, n, a, d = ref_p.shape
+            refuse_outside(self.limits, np.moveaxis(ref_p, 2, 1).reshape(b * a, n, d),
+                           np.full(b * a, self.dt), "commanded path (member * A + arm)")
         use_fb = feedback and (np.any(self.feedback != 0))
         correction, status = (self._feedback(ref_p.shape[0]) if use_fb else (None, {"stopped_at": None}))
         record = self.env.simulate(ref_p, ref_v, correction=correction)
@@ -291,6 +311,11 @@ class KinematicPlant:
         :class:`PhaseCoupling` mode; "exact-offset" needs the primitive's ``alpha_z``/``beta``.
     rollout_kwargs : dict, optional
         Passed to ``rollout`` (``y0``, ``goal``, ...).
+    limits, policy : Limits, {"scale", "raise"}, optional
+        Bounds on the commanded trajectory: the uncoupled rollout is checked at
+        construction and ``tau`` stretched (``"raise"``: refused); every :meth:`run` rolls
+        out with ``limits`` and ``policy="raise"``, so a coupling that breaks them is
+        refused with :class:`~motorbase.errors.InfeasibleMovementError`.
     """
 
     time_invariant = False
@@ -298,10 +323,16 @@ class KinematicPlant:
     def __init__(self, primitive: Any, source: Any, tau: float | None = None,
                  dt: float | None = None, nominal_tau: float | None = None,
                  mode: str = "velocity", kappa: float | None = None,
-                 rollout_kwargs: dict | None = None, sensor: Sensor | None = None) -> None:
+                 rollout_kwargs: dict | None = None, sensor: Sensor | None = None,
+                 limits: Limits | None = None, policy: str = "scale") -> None:
         self.primitive, self.source = primitive, source
         self.tau = float(primitive.tau_ if tau is None else tau)
         self.dt = float(primitive.dt_ if dt is None else dt)
+        self.limits = check_limits_argument(limits)
+        if self.limits is not None:
+            plan = primitive.rollout(tau=self.tau, dt=self.dt, limits=self.limits, policy=policy,
+                                     **dict(rollout_kwargs or {}))
+            self.tau *= float(plan.meta.get("time_scale", 1.0))
         self.nominal_tau = float(self.tau if nominal_tau is None else nominal_tau)
         self.mode, self.kappa, self.sensor = mode, kappa, sensor
         self.rollout_kwargs = dict(rollout_kwargs or {})
@@ -327,8 +358,9 @@ class KinematicPlant:
     def run(self, coupling: ArrayLike) -> Repetition:
         """One rollout with the coupling; errors on the nominal phase grid."""
         coupling = np.asarray(coupling, dtype=float)
+        extra = {} if self.limits is None else {"limits": self.limits, "policy": "raise"}
         traj = self.primitive.rollout(tau=self.tau, dt=self.dt, coupling=self.table(coupling),
-                                      **self.rollout_kwargs)
+                                      **self.rollout_kwargs, **extra)
         n = min(traj.n_steps, self.phase.size)
         errors = self.source.error(self.phase[:n], _TrajectoryRecord(traj.y[:n]))
         stop = None

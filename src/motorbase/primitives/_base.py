@@ -6,7 +6,9 @@ import inspect
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
+import numpy as np
 
+from ..core.limits import Limits, batch_time_scaled, check_limits_argument, time_scaled
 from ..core.lti import SpringDamperDiscretization, discretize
 from ..core.serialization import check_header, read_json, write_json_atomic
 from ..core.validation import as_positive, as_vector
@@ -163,6 +165,47 @@ class SpringDamperPrimitive(Primitive):
         yd0 = self.yd0_ * (self.tau_ / tau) if yd0 is None else as_vector(yd0, n, "yd0")
         dt = self.dt_ if dt is None else as_positive(dt, "dt")
         return y0, yd0, goal, tau, dt
+
+
+def within_limits(owner: Any, traj: Any, limits: Limits | None, policy: str,
+                  rerun: Any, view: Any = None) -> Any:
+    """``traj`` if it respects ``limits``, else ``rerun(k)`` -- the movement with its time
+    scaling ``tau`` multiplied by ``k`` (start velocity divided by ``k``) -- for the smallest
+    stretch found by :func:`~motorbase.core.limits.time_scaled` (re-checked after each
+    rollout: a DMP at a fixed ``dt`` is not exactly self-similar). ``meta["time_scale"]``
+    says ``k``. ``limits=None``: ``traj`` unchanged, nothing computed. ``view``: what is
+    checked (:func:`~motorbase.core.limits.pose_view` for orientations)."""
+    limits = check_limits_argument(limits)
+    if limits is None:
+        return traj
+    out, k = time_scaled(rerun, limits, policy, f"{type(owner).__name__} rollout", first=traj,
+                         view=view)
+    return out if k == 1.0 else out.with_meta(time_scale=float(k))
+
+
+def planned_stretch(owner: Any, y0: Any, yd0: Any, goal: Any, tau: float, dt: float,
+                    limits: Limits, policy: str) -> tuple[float, Any]:
+    """``(k tau, yd0 / k)`` for a runner whose planned rollout (``owner.rollout`` with
+    ``limits``) needed the stretch ``k`` (1 if none); raises as the rollout does."""
+    plan = owner.rollout(y0, yd0, goal, tau, dt, limits=limits, policy=policy)
+    k = float(plan.meta.get("time_scale", 1.0))
+    return k * tau, yd0 / k
+
+
+def batch_within_limits(owner: Any, out: Any, taus: Any, dt: float | None, limits: Limits | None,
+                        policy: str, rerun: Any, return_taus: bool) -> Any:
+    """The ``rollout_batch`` counterpart of :func:`within_limits`: member b (sampled every
+    ``dt tau_b / tau_``) is stretched alone, ``tau_b -> k_b tau_b``
+    (:func:`~motorbase.core.limits.batch_time_scaled`); returns positions, or
+    ``(positions, taus)`` with ``return_taus``."""
+    limits = check_limits_argument(limits)
+    batch = out.shape[0]
+    taus = np.full(batch, owner.tau_) if taus is None else np.asarray(taus, float).ravel()
+    if limits is not None:
+        dt = owner.dt_ if dt is None else as_positive(dt, "dt")
+        out, taus = batch_time_scaled(out, taus, lambda tt: dt * tt / owner.tau_, rerun,
+                                      limits, policy)
+    return (out, taus) if return_taus else out
 
 
 def load_primitive(path: str | Path) -> Primitive:

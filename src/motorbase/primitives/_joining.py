@@ -41,10 +41,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.limits import Limits, batch_time_scaled, check_limits_argument
 from ..core.serialization import array_from_json, check_header, read_json, write_json_atomic
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, SerializationError
-from ._base import as_positive, as_vector
+from ._base import as_positive, as_vector, within_limits
 from ._moving_target import (
     ModifiedDMPRunner,
     as_batch,
@@ -168,7 +169,8 @@ class JoinedModifiedDMP:
     def rollout(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
                 via_goals: ArrayLike | None = None, durations: ArrayLike | None = None,
                 dt: float | None = None, duration: float | None = None,
-                coupling: Any = None) -> Trajectory:
+                coupling: Any = None, limits: Limits | None = None,
+                policy: str = "scale") -> Trajectory:
         """Run the joined sequence; return the trajectory sampled every ``dt`` from t = 0.
 
         Parameters
@@ -186,6 +188,11 @@ class JoinedModifiedDMP:
             Length of the rollout (s); default the sum of the durations.
         coupling : None, (c_v, c_a) or CouplingTerm, optional
             Coupling (:mod:`motorbase.core.coupling`); runs the :meth:`runner` loop.
+        limits : Limits, optional
+            Uniform time scaling of the whole sequence: every segment duration (and
+            ``duration``) times ``k``, ``yd0 / k``, re-checked (as
+            :meth:`motorbase.DMP.rollout`); workspace violations raise. ``None``: no check.
+        policy : {"scale", "raise"}
 
         Returns
         -------
@@ -199,9 +206,15 @@ class JoinedModifiedDMP:
         if coupling is not None:
             runner = ModifiedDMPRunner(self.segments, taus, starts, dt, y0, yd0, goals,
                                        self.gating)
-            return runner.run(n + 1, coupling, {**meta, "coupled": True})
-        y, yd, ydd = self._simulate(taus, starts, dt, n, y0, yd0, goals)
-        return Trajectory(dt * np.arange(n + 1), y, yd, ydd, meta)
+            traj = runner.run(n + 1, coupling, {**meta, "coupled": True})
+        else:
+            y, yd, ydd = self._simulate(taus, starts, dt, n, y0, yd0, goals)
+            traj = Trajectory(dt * np.arange(n + 1), y, yd, ydd, meta)
+        if limits is None:
+            return traj
+        return within_limits(self, traj, limits, policy, lambda k: self.rollout(
+            y0, yd0 / k, goals, k * taus, dt, None if duration is None else k * duration,
+            coupling))
 
     def _start(self, y0, yd0, via_goals, taus):
         n = self.n_dims
@@ -212,7 +225,8 @@ class JoinedModifiedDMP:
 
     def rollout_batch(self, via_goals: ArrayLike | None = None, y0s: ArrayLike | None = None,
                       yd0s: ArrayLike | None = None, durations: ArrayLike | None = None,
-                      dt: float | None = None, duration: float | None = None) -> np.ndarray:
+                      dt: float | None = None, duration: float | None = None,
+                      limits: Limits | None = None, policy: str = "scale") -> np.ndarray:
         """Roll out a batch of via-goal sets and starts at once (no Python loop over B).
 
         Parameters
@@ -220,6 +234,10 @@ class JoinedModifiedDMP:
         via_goals : array-like, shape (B, K, D), optional
         y0s, yd0s : array-like, shape (B, D), optional
         durations, dt, duration : as in :meth:`rollout`, shared by all members.
+        limits, policy : optional
+            The members share one schedule, so one stretch ``k = max_b k_b``
+            (:meth:`~motorbase.Limits.check_batch`) scales every duration; ``meta`` is not
+            available on an array: call :meth:`rollout` on a member to see the schedule.
 
         Returns
         -------
@@ -237,15 +255,35 @@ class JoinedModifiedDMP:
             else self._check_goals(via_goals, batch=True)
         y0s = as_batch(y0s, y0, b, self.n_dims, "y0s")
         yd0s = as_batch(yd0s, yd0, b, self.n_dims, "yd0s")
-        y = self._simulate(taus, starts, dt, n, y0s, yd0s, goals)[0]
-        return np.moveaxis(y, 0, 1)
+        y = np.moveaxis(self._simulate(taus, starts, dt, n, y0s, yd0s, goals)[0], 0, 1)
+        if limits is None:
+            return y
+        b_goals = goals
+
+        def rerun(new_taus: np.ndarray, k: np.ndarray) -> np.ndarray:
+            common = float(k.max())
+            return self.rollout_batch(b_goals, y0s, yd0s / common, common * taus, dt,
+                                      None if duration is None else common * duration)
+
+        return batch_time_scaled(y, np.ones(b), lambda tt: np.full(b, dt), rerun,
+                                 check_limits_argument(limits), policy)[0]
 
     def runner(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
                via_goals: ArrayLike | None = None, durations: ArrayLike | None = None,
-               dt: float | None = None) -> ModifiedDMPRunner:
-        """A :class:`ModifiedDMPRunner` that switches segments at the junction steps."""
+               dt: float | None = None, limits: Limits | None = None,
+               policy: str = "scale") -> ModifiedDMPRunner:
+        """A :class:`ModifiedDMPRunner` that switches segments at the junction steps.
+
+        ``limits``: the planned rollout is checked at construction; the durations are
+        stretched by its ``k`` (or the runner refused), as for :meth:`motorbase.DMP.runner`.
+        """
         taus, starts, dt, _ = self._schedule(durations, dt, None)
         y0, yd0, goals = self._start(y0, yd0, via_goals, taus)
+        if limits is not None:
+            plan = self.rollout(y0, yd0, goals, taus, dt, limits=limits, policy=policy)
+            k = float(plan.meta.get("time_scale", 1.0))
+            taus, yd0 = k * taus, yd0 / k
+            starts = junction_steps(taus, dt)
         return ModifiedDMPRunner(self.segments, taus, starts, dt, y0, yd0, goals, self.gating)
 
     # ---------------------------------------------------------------- serialisation

@@ -13,11 +13,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.limits import Limits
 from ..core.lti import HOLDS
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
-from ._base import SpringDamperPrimitive, as_positive, as_vector
+from ._base import (SpringDamperPrimitive, as_positive, as_vector, batch_within_limits,
+                    within_limits)
 from ._fitting import ridge_factor, solve_factored
 from ._periodic_runner import PeriodicRunner, Start, _PeriodicSource
 from .frequency import estimate_period
@@ -154,10 +156,22 @@ class _PeriodicPrimitive(SpringDamperPrimitive):
         return int(np.floor(duration / dt + 1e-9)) + 1
 
     def _execute(self, y0, yd0, goal, tau, amplitude, dt, duration, coupling,
-                 start: Start | None) -> Trajectory:
+                 start: Start | None, limits: Limits | None = None,
+                 policy: str = "scale") -> Trajectory:
+        """The rollout; with ``limits`` the period is stretched: ``tau' = k tau`` (the period
+        is ``2 pi tau``), ``yd0 / k``, ``duration k`` -- see :func:`._base.within_limits`."""
         y0, yd0, goal, tau, amp, dt = self._periodic_defaults(y0, yd0, goal, tau, amplitude, dt)
         if start is None:
             start = tuple(self._choose_starts(y0[None], yd0[None])[0])
+        traj = self._execute_plain(y0, yd0, goal, tau, amp, dt, duration, coupling, start)
+        if limits is None:
+            return traj
+        return within_limits(self, traj, limits, policy, lambda k: self._execute_plain(
+            y0, yd0 / k, goal, k * tau, amp, dt, None if duration is None else k * duration,
+            coupling, start))
+
+    def _execute_plain(self, y0, yd0, goal, tau, amp, dt, duration, coupling,
+                       start: Start) -> Trajectory:
         n = self._n_steps(tau, dt, duration)
         meta = {"primitive": type(self).__name__}
         if coupling is not None:
@@ -177,22 +191,36 @@ class _PeriodicPrimitive(SpringDamperPrimitive):
 
     def runner(self, y0: ArrayLike | None = None, goal: ArrayLike | None = None,
                dt: float | None = None, yd0: ArrayLike | None = None, tau: float | None = None,
-               amplitude: ArrayLike | None = None, start: Start | None = None) -> PeriodicRunner:
-        """A :class:`PeriodicRunner` (defaults: the demonstration's start, centre, tau, r = 1)."""
+               amplitude: ArrayLike | None = None, start: Start | None = None,
+               limits: Limits | None = None, policy: str = "scale") -> PeriodicRunner:
+        """A :class:`PeriodicRunner` (defaults: the demonstration's start, centre, tau, r = 1).
+
+        ``limits``: the planned rollout (the fitted duration, scaled with ``tau``) is
+        checked at construction and the period stretched (or the runner refused), as for
+        :meth:`motorbase.DMP.runner`.
+        """
         y0, yd0, goal, tau, amp, dt = self._periodic_defaults(y0, yd0, goal, tau, amplitude, dt)
         if start is None:
             start = tuple(self._choose_starts(y0[None], yd0[None])[0])
+        if limits is not None:
+            plan = self._execute(y0, yd0, goal, tau, amp, dt, None, None, start, limits, policy)
+            k = float(plan.meta.get("time_scale", 1.0))
+            tau, yd0 = k * tau, yd0 / k
         return PeriodicRunner(self, y0, yd0, goal, amp, tau, dt, start)
 
     def rollout_batch(self, goals: ArrayLike | None = None, y0s: ArrayLike | None = None,
                       yd0s: ArrayLike | None = None, amplitudes: ArrayLike | None = None,
                       taus: ArrayLike | None = None, dt: float | None = None,
-                      duration: float | None = None, starts: ArrayLike | None = None) -> np.ndarray:
+                      duration: float | None = None, starts: ArrayLike | None = None,
+                      limits: Limits | None = None, policy: str = "scale",
+                      return_taus: bool = False) -> np.ndarray:
         """Roll out B members at once by superposition (no Python loop over the batch).
 
         ``goals``, ``y0s``, ``yd0s`` (units/s), ``amplitudes``: shape (B, D); ``taus`` (B,) s;
         ``starts`` (B, 2) canonical starts. Member b is sampled at ``t = k dt tau_b / tau_``
         (as :meth:`motorbase.DMP.rollout_batch`). Returns positions, shape (B, T, D).
+        ``limits`` / ``policy`` / ``return_taus`` as for :meth:`motorbase.DMP.rollout_batch`
+        (each member's period stretched alone).
         The rollout is affine in ``(y0, z0, g)`` and linear in ``r``, so every member is a
         combination of the free responses and one forcing response per distinct start.
         """
@@ -235,7 +263,12 @@ class _PeriodicPrimitive(SpringDamperPrimitive):
         k = self.alpha_z * self.beta
         out = (powers[None, :, 0, None] * y0[:, None] + powers[None, :, 1, None]
                * (taus[:, None] * yd0)[:, None] + unit[None, :, None] * (k * g)[:, None])
-        return out + amp[:, None, :] * resp[np.ravel(which)]
+        out = out + amp[:, None, :] * resp[np.ravel(which)]
+        if limits is None and not return_taus:
+            return out
+        return batch_within_limits(self, out, taus, dt, limits, policy, lambda tt, k: (
+            self.rollout_batch(goals, y0s, yd0 / k[:, None], amplitudes, tt, dt, duration, st)),
+            return_taus)
 
     def cycle(self, n_samples: int | None = None, goal: ArrayLike | None = None,
               amplitude: ArrayLike | None = None, tau: float | None = None) -> Trajectory:

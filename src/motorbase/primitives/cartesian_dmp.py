@@ -26,10 +26,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core.coupling import resolve_coupling
+from ..core.limits import Limits, pose_view
 from ..core.quaternion import quat_multiply
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, SerializationError, TrajectoryError
-from ._base import Primitive, as_positive, as_vector
+from ._base import Primitive, as_positive, as_vector, within_limits
 from .dmp import DMP
 from .quaternion_dmp import QuaternionDMP
 
@@ -129,7 +130,8 @@ class CartesianDMP(Primitive):
 
     def rollout(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
                 goal: ArrayLike | None = None, tau: float | None = None, dt: float | None = None,
-                duration: float | None = None, coupling: Any = None) -> Trajectory:
+                duration: float | None = None, coupling: Any = None,
+                limits: Limits | None = None, policy: str = "scale") -> Trajectory:
         """Execute both parts on one time grid.
 
         Parameters
@@ -143,6 +145,12 @@ class CartesianDMP(Primitive):
         coupling : None, (c_v, c_a) or CouplingTerm, optional
             6-vectors ``[position part, orientation part]``; a CouplingTerm is called as
             ``term(t, phase, pose (7,), twist (6,))``. Runs the :meth:`runner` loop.
+        limits : Limits, optional
+            Six columns ``[position (3), angular (3)]`` (:func:`~motorbase.core.limits.pose_view`):
+            velocity (units/s, rad/s), acceleration, jerk; a box on the positions (give
+            ``-inf``/``inf`` for the angular columns). Broken bounds: one ``tau' = k tau``
+            for both parts, re-checked; workspace violations raise. ``None``: no check.
+        policy : {"scale", "raise"}
 
         Returns
         -------
@@ -151,6 +159,14 @@ class CartesianDMP(Primitive):
         """
         self._check_fitted()
         tau = None if tau is None else as_positive(tau, "tau")
+        if limits is not None:
+            tau = self.tau_ if tau is None else tau
+            yd0 = None if yd0 is None else as_vector(yd0, 6, "yd0")
+            traj = self.rollout(y0, yd0, goal, tau, dt, duration, coupling)
+            return within_limits(self, traj, limits, policy, lambda k: self.rollout(
+                y0, None if yd0 is None else yd0 / k, goal, k * tau, dt,
+                None if duration is None else k * duration, coupling),
+                view=lambda tr: pose_view(tr, 3))
         if coupling is not None:
             return self._rollout_coupled(y0, yd0, goal, tau, dt, duration, coupling)
         (p0, v0, gp), (q0, w0, gq) = self._parts(y0, yd0, goal)
@@ -219,9 +235,19 @@ class CartesianDMP(Primitive):
 
     def runner(self, y0: ArrayLike | None = None, goal: ArrayLike | None = None,
                dt: float | None = None, yd0: ArrayLike | None = None,
-               tau: float | None = None) -> CartesianDMPRunner:
-        """A :class:`CartesianDMPRunner`; ``step(coupling)`` returns ``(pose (7,), twist (6,))``."""
+               tau: float | None = None, limits: Limits | None = None,
+               policy: str = "scale") -> CartesianDMPRunner:
+        """A :class:`CartesianDMPRunner`; ``step(coupling)`` returns ``(pose (7,), twist (6,))``.
+
+        ``limits``: the planned rollout is checked at construction, ``tau`` stretched (or
+        the runner refused), as for :meth:`motorbase.DMP.runner`.
+        """
         self._check_fitted()
+        if limits is not None:
+            plan = self.rollout(y0, yd0, goal, tau, dt, limits=limits, policy=policy)
+            k = float(plan.meta.get("time_scale", 1.0))
+            tau = k * (self.tau_ if tau is None else as_positive(tau, "tau"))
+            yd0 = None if yd0 is None else as_vector(yd0, 6, "yd0") / k
         (p0, v0, gp), (q0, w0, gq) = self._parts(y0, yd0, goal)
         return CartesianDMPRunner(self.position.runner(p0, gp, dt, yd0=v0, tau=tau),
                                   self.orientation.runner(q0, gq, dt, yd0=w0, tau=tau))

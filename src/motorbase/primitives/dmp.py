@@ -41,12 +41,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core.basis import WIDTH_RULES, GaussianBasis, widths_from_centers
+from ..core.limits import Limits
 from ..core.lti import HOLDS
 from ..core.phase import ExponentialPhase
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
-from ._base import SpringDamperPrimitive, as_positive
+from ._base import (SpringDamperPrimitive, as_positive, batch_within_limits, planned_stretch,
+                    within_limits)
 from ._fitting import cached_design, clear_caches, position_design, ridge_factor, solve_factored
 
 __all__ = ["DMP", "DMPRunner", "SCALINGS", "FIT_METHODS", "PRESETS", "clear_caches"]
@@ -333,7 +335,8 @@ class DMP(SpringDamperPrimitive):
 
     def rollout(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
                 goal: ArrayLike | None = None, tau: float | None = None, dt: float | None = None,
-                duration: float | None = None, coupling: Any = None) -> Trajectory:
+                duration: float | None = None, coupling: Any = None,
+                limits: Limits | None = None, policy: str = "scale") -> Trajectory:
         """Execute the primitive; return the trajectory sampled every ``dt`` from t = 0.
 
         Parameters
@@ -352,6 +355,16 @@ class DMP(SpringDamperPrimitive):
         coupling : None, (c_v, c_a) or CouplingTerm, optional
             Coupling (see :mod:`motorbase.core.coupling`). Without coupling the rollout is
             one vectorised recurrence; with it, it runs the :meth:`runner` loop.
+        limits : Limits, optional
+            Bounds the rollout must respect (:class:`~motorbase.Limits`); ``None`` (default):
+            no check, the plain rollout. A rollout that breaks a derivative bound is rolled
+            out again with ``tau' = k tau`` (start velocity ``yd0 / k``, duration ``k
+            duration``), ``k = max(1, r_v, sqrt(r_a), cbrt(r_j))``, and re-checked (the
+            discrete rollout at a fixed ``dt`` is self-similar only to rounding of the
+            sampling); ``meta["time_scale"] = k``. Workspace violations raise
+            :class:`~motorbase.errors.InfeasibleMovementError` (never clipped).
+        policy : {"scale", "raise"}
+            ``"raise"``: refuse instead of stretching time.
 
         Returns
         -------
@@ -362,13 +375,18 @@ class DMP(SpringDamperPrimitive):
         n = self._n_steps(tau, dt, duration)
         t = dt * np.arange(n)
         if coupling is not None:
-            return self._rollout_coupled(y0, yd0, goal, tau, dt, n, coupling)
-        disc = self.discretization(tau, dt)
-        u, du, _ = self._input(t, tau, y0, goal, self.weights_)
-        x = disc.simulate(np.stack([y0, tau * yd0]), disc.input_terms(u, du))
-        y, z = x[:, 0], x[:, 1]
-        ydd = (self.alpha_z * (-self.beta * y - z) + u) / tau**2
-        return Trajectory(t, y, z / tau, ydd, {"primitive": "DMP"})
+            traj = self._rollout_coupled(y0, yd0, goal, tau, dt, n, coupling)
+        else:
+            disc = self.discretization(tau, dt)
+            u, du, _ = self._input(t, tau, y0, goal, self.weights_)
+            x = disc.simulate(np.stack([y0, tau * yd0]), disc.input_terms(u, du))
+            y, z = x[:, 0], x[:, 1]
+            ydd = (self.alpha_z * (-self.beta * y - z) + u) / tau**2
+            traj = Trajectory(t, y, z / tau, ydd, {"primitive": "DMP"})
+        if limits is None:
+            return traj
+        return within_limits(self, traj, limits, policy, lambda k: self.rollout(
+            y0, yd0 / k, goal, k * tau, dt, None if duration is None else k * duration, coupling))
 
     def _rollout_coupled(self, y0, yd0, goal, tau, dt, n, coupling) -> Trajectory:
         runner = self.runner(y0, goal, dt, yd0=yd0, tau=tau)
@@ -381,7 +399,9 @@ class DMP(SpringDamperPrimitive):
 
     def rollout_batch(self, goals: ArrayLike | None = None, y0s: ArrayLike | None = None,
                       yd0s: ArrayLike | None = None, taus: ArrayLike | None = None,
-                      dt: float | None = None, duration: float | None = None) -> np.ndarray:
+                      dt: float | None = None, duration: float | None = None,
+                      limits: Limits | None = None, policy: str = "scale",
+                      return_taus: bool = False) -> np.ndarray:
         """Roll out a batch of goals / starts / time scalings at once (no Python loop).
 
         Parameters
@@ -396,11 +416,19 @@ class DMP(SpringDamperPrimitive):
             ``t = k dt tau_b / tau_`` so every member has the same number of samples.
         duration : float, optional
             Duration for ``tau = tau_`` (s); scaled like ``dt``.
+        limits : Limits, optional
+            Per member: a member that breaks a derivative bound (finite differences of its
+            positions, :meth:`~motorbase.Limits.check_batch`) is rolled out again with
+            ``tau_b -> k_b tau_b`` (its start velocity ``/ k_b``), so it keeps T samples at
+            the step ``dt tau_b k_b / tau_``; a workspace violation raises.
+        policy : {"scale", "raise"}
+        return_taus : bool
+            Also return the taus used, shape (B,) (with ``limits`` they may have grown).
 
         Returns
         -------
         ndarray, shape (B, T, D)
-            Positions.
+            Positions (and the taus, with ``return_taus``).
 
         Notes
         -----
@@ -461,13 +489,27 @@ class DMP(SpringDamperPrimitive):
         for d in range(n_dims):                                     # loop over D, not over B
             responses = np.stack([powers[:, 0], powers[:, 1], r_const, r_forcing[:, d], r_x])
             out[:, :, d] = coef[:, d, :] @ responses
-        return out
+        if limits is None and not return_taus:
+            return out
+        return batch_within_limits(self, out, taus_arr, dt, limits, policy, lambda tt, k: (
+            self.rollout_batch(goals, y0s, None if yd0s is None else yd0 / k[:, None], tt, dt,
+                               duration)), return_taus)
 
     def runner(self, y0: ArrayLike | None = None, goal: ArrayLike | None = None,
                dt: float | None = None, yd0: ArrayLike | None = None,
-               tau: float | None = None) -> "DMPRunner":
-        """A :class:`DMPRunner` for step-by-step execution (defaults: the demonstration's)."""
+               tau: float | None = None, limits: Limits | None = None,
+               policy: str = "scale") -> "DMPRunner":
+        """A :class:`DMPRunner` for step-by-step execution (defaults: the demonstration's).
+
+        With ``limits``, the planned (uncoupled) rollout is checked at construction
+        (:meth:`rollout` with ``limits``): if it breaks a derivative bound the runner runs
+        with ``tau' = k tau`` (start velocity ``/ k``), or raises
+        :class:`~motorbase.errors.InfeasibleMovementError` with ``policy="raise"`` or on
+        a workspace violation. Couplings added while stepping are not checked.
+        """
         y0, yd0, goal, tau, dt = self._defaults(y0, yd0, goal, tau, dt)
+        if limits is not None:
+            tau, yd0 = planned_stretch(self, y0, yd0, goal, tau, dt, limits, policy)
         return DMPRunner(self, y0, yd0, goal, tau, dt)
 
     # ---------------------------------------------------------- serialisation

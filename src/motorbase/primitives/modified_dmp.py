@@ -43,12 +43,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core.basis import WIDTH_RULES, GaussianBasis
+from ..core.limits import Limits
 from ..core.lti import HOLDS
 from ..core.phase import LinearPhase, SigmoidGate
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
-from ._base import SpringDamperPrimitive, as_positive
+from ._base import (SpringDamperPrimitive, as_positive, batch_within_limits, planned_stretch,
+                    within_limits)
 from ._moving_target import (
     ExponentialTarget,
     LinearTarget,
@@ -334,7 +336,8 @@ class ModifiedDMP(SpringDamperPrimitive):
     def rollout(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
                 goal: ArrayLike | None = None, tau: float | None = None,
                 dt: float | None = None, duration: float | None = None,
-                coupling: Any = None) -> Trajectory:
+                coupling: Any = None, limits: Limits | None = None,
+                policy: str = "scale") -> Trajectory:
         """Execute the primitive; return the trajectory sampled every ``dt`` from t = 0.
 
         Parameters
@@ -350,6 +353,10 @@ class ModifiedDMP(SpringDamperPrimitive):
             Length of the rollout (s); default ``tau``.
         coupling : None, (c_v, c_a) or CouplingTerm, optional
             Coupling (:mod:`motorbase.core.coupling`); runs the :meth:`runner` loop.
+        limits : Limits, optional
+            As for :meth:`motorbase.DMP.rollout`: uniform ``tau`` scaling (``tau' = k tau``,
+            ``yd0 / k``), re-checked; workspace violations raise. ``None``: no check.
+        policy : {"scale", "raise"}
 
         Returns
         -------
@@ -362,17 +369,24 @@ class ModifiedDMP(SpringDamperPrimitive):
         t = dt * np.arange(n)
         if coupling is not None:
             runner = self.runner(y0, goal, dt, yd0=yd0, tau=tau)
-            return runner.run(n, coupling, {"primitive": "ModifiedDMP", "coupled": True})
-        disc = self.discretization(tau, dt)
-        u, du = self.inputs(t, tau, y0, goal, self.forcing_scale(y0, goal))
-        x = disc.simulate(np.stack([y0, tau * yd0]), disc.input_terms(u, du))
-        y, z = x[:, 0], x[:, 1]
-        ydd = (u - self.alpha_z * (self.beta * y + z)) / tau**2
-        return Trajectory(t, y, z / tau, ydd, {"primitive": "ModifiedDMP"})
+            traj = runner.run(n, coupling, {"primitive": "ModifiedDMP", "coupled": True})
+        else:
+            disc = self.discretization(tau, dt)
+            u, du = self.inputs(t, tau, y0, goal, self.forcing_scale(y0, goal))
+            x = disc.simulate(np.stack([y0, tau * yd0]), disc.input_terms(u, du))
+            y, z = x[:, 0], x[:, 1]
+            ydd = (u - self.alpha_z * (self.beta * y + z)) / tau**2
+            traj = Trajectory(t, y, z / tau, ydd, {"primitive": "ModifiedDMP"})
+        if limits is None:
+            return traj
+        return within_limits(self, traj, limits, policy, lambda k: self.rollout(
+            y0, yd0 / k, goal, k * tau, dt, None if duration is None else k * duration, coupling))
 
     def rollout_batch(self, goals: ArrayLike | None = None, y0s: ArrayLike | None = None,
                       yd0s: ArrayLike | None = None, taus: ArrayLike | None = None,
-                      dt: float | None = None, duration: float | None = None) -> np.ndarray:
+                      dt: float | None = None, duration: float | None = None,
+                      limits: Limits | None = None, policy: str = "scale",
+                      return_taus: bool = False) -> np.ndarray:
         """Roll out a batch of goals / starts / time scalings at once (no Python loop).
 
         Parameters
@@ -383,11 +397,13 @@ class ModifiedDMP(SpringDamperPrimitive):
             Per-member temporal scaling (s); member b is sampled at ``t = k dt tau_b / tau_``.
         dt, duration : float, optional
             Step and duration (s) for a member with ``tau = tau_``.
+        limits, policy, return_taus
+            As for :meth:`motorbase.DMP.rollout_batch` (each member stretched alone).
 
         Returns
         -------
         ndarray, shape (B, T, D)
-            Positions.
+            Positions (and the taus used, with ``return_taus``).
 
         Notes
         -----
@@ -402,18 +418,27 @@ class ModifiedDMP(SpringDamperPrimitive):
         disc = self.discretization(self.tau_, dt)
         u, du = self.inputs(t, self.tau_, y0, g, self.forcing_scale(y0, g))
         x0 = np.stack([y0, taus_arr[:, None] * yd0])
-        y = disc.simulate(x0, disc.input_terms(u, du))[:, 0]
-        return np.moveaxis(y, 0, 1)
+        y = np.moveaxis(disc.simulate(x0, disc.input_terms(u, du))[:, 0], 0, 1)
+        if limits is None and not return_taus:
+            return y
+        return batch_within_limits(self, y, taus_arr, dt, limits, policy, lambda tt, k: (
+            self.rollout_batch(goals, y0s, None if yd0s is None else yd0 / k[:, None], tt, dt,
+                               duration)), return_taus)
 
     def runner(self, y0: ArrayLike | None = None, goal: ArrayLike | None = None,
                dt: float | None = None, yd0: ArrayLike | None = None,
-               tau: float | None = None) -> ModifiedDMPRunner:
+               tau: float | None = None, limits: Limits | None = None,
+               policy: str = "scale") -> ModifiedDMPRunner:
         """A :class:`~motorbase.primitives._moving_target.ModifiedDMPRunner` (one segment).
 
         Defaults are the demonstration's. ``runner.step(coupling=None) -> (y, yd)`` advances
         the same discrete system as :meth:`rollout` (they agree to rounding error).
+        ``limits``: the planned rollout is checked at construction and ``tau`` stretched
+        (or the runner refused), as for :meth:`motorbase.DMP.runner`.
         """
         y0, yd0, goal, tau, dt = self._defaults(y0, yd0, goal, tau, dt)
+        if limits is not None:
+            tau, yd0 = planned_stretch(self, y0, yd0, goal, tau, dt, limits, policy)
         return ModifiedDMPRunner([self], [tau], [0], dt, y0, yd0, goal[None, :])
 
     @classmethod

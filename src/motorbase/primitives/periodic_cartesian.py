@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.limits import Limits, pose_view
 from ..core.quaternion import (
     as_unit_quaternions,
     canonicalize,
@@ -41,7 +42,7 @@ from ..core.quaternion import (
 )
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
-from ._base import Primitive, as_vector
+from ._base import Primitive, as_vector, within_limits
 from .rhythmic_dmp import PeriodicRunner, RhythmicDMP
 from .transient_rhythmic_dmp import TransientRhythmicDMP
 
@@ -189,7 +190,8 @@ class PeriodicCartesianDMP(Primitive):
     def rollout(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
                 goal: ArrayLike | None = None, orientation_centre: ArrayLike | None = None,
                 tau: float | None = None, amplitude: ArrayLike | None = None,
-                dt: float | None = None, duration: float | None = None, **kwargs: Any) -> Trajectory:
+                dt: float | None = None, duration: float | None = None,
+                limits: Limits | None = None, policy: str = "scale", **kwargs: Any) -> Trajectory:
         """Execute; return a 7-column pose Trajectory (``yd`` = ``[dp/dt, dq/dt]``).
 
         Parameters
@@ -201,10 +203,24 @@ class PeriodicCartesianDMP(Primitive):
             (the orientation pattern is rotated rigidly onto it).
         tau, amplitude, dt, duration
             As for the 6-D primitive; ``amplitude`` scalar or (6,) ``[position (3), rotation (3)]``.
+        limits : Limits, optional
+            Six columns ``[position (3), angular (3)]`` as for :meth:`CartesianDMP.rollout`
+            (:func:`~motorbase.core.limits.pose_view`); broken bounds stretch the period
+            (``tau' = k tau``), re-checked; workspace violations raise. ``None``: no check.
+        policy : {"scale", "raise"}
         **kwargs
             Passed on (``phase0`` or ``canonical_start``, ``coupling`` in chart coordinates).
         """
         self._check_fitted()
+        if limits is not None:
+            tau = self.primitive_.tau_ if tau is None else tau
+            yd0 = None if yd0 is None else as_vector(yd0, 6, "yd0 [v, omega]")
+            traj = self.rollout(y0, yd0, goal, orientation_centre, tau, amplitude, dt, duration,
+                                **kwargs)
+            return within_limits(self, traj, limits, policy, lambda k: self.rollout(
+                y0, None if yd0 is None else yd0 / k, goal, orientation_centre, k * tau,
+                amplitude, dt, None if duration is None else k * duration, **kwargs),
+                view=lambda tr: pose_view(tr, 3))
         rotate = self._rotation(orientation_centre)
         s0, sd0 = self._start(y0, yd0, rotate)
         g = None if goal is None else np.concatenate([as_vector(goal, 3, "goal"),

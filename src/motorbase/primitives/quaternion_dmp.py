@@ -55,6 +55,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.limits import Limits, pose_view
 from ..core.quaternion import (
     as_unit_quaternions,
     make_continuous,
@@ -66,7 +67,7 @@ from ..core.quaternion import (
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
-from ._base import Primitive, as_positive, as_vector
+from ._base import Primitive, as_positive, as_vector, planned_stretch, within_limits
 from ._quaternion_integrator import _chart_rollout, chart_step, chart_step_constants
 from ._quaternion_runner import QuaternionDMPRunner
 from .dmp import DMP
@@ -308,7 +309,8 @@ class QuaternionDMP(Primitive):
 
     def rollout(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
                 goal: ArrayLike | None = None, tau: float | None = None, dt: float | None = None,
-                duration: float | None = None, coupling: Any = None) -> Trajectory:
+                duration: float | None = None, coupling: Any = None,
+                limits: Limits | None = None, policy: str = "scale") -> Trajectory:
         """Execute the primitive; return the orientation path sampled every ``dt`` from t = 0.
 
         Parameters
@@ -323,6 +325,13 @@ class QuaternionDMP(Primitive):
         coupling : None, (c_v, c_a) or CouplingTerm, optional
             ``c_v`` (rad) is added to ``eta``, ``c_a`` to ``tau deta/dt``, shapes (3,); a
             CouplingTerm is called as ``term(t, phase, q (4,), omega (3,))``.
+        limits : Limits, optional
+            Bounds on the angular motion, 3 columns (:func:`~motorbase.core.limits.pose_view`):
+            ``velocity`` / ``speed`` on ``omega`` (rad/s), ``acceleration`` on its rate
+            (rad/s^2), ``jerk`` (rad/s^3); no workspace box (orientations have none -- a box
+            raises ParameterError). Broken bounds: ``tau' = k tau``, re-checked, as for
+            :meth:`motorbase.DMP.rollout`. ``None``: no check.
+        policy : {"scale", "raise"}
 
         Returns
         -------
@@ -331,6 +340,14 @@ class QuaternionDMP(Primitive):
             state (``motorbase.core.quaternion.angular_velocity(y, yd)`` gives omega).
         """
         q0, omega0, goal, tau, dt = self._defaults(y0, yd0, goal, tau, dt)
+        if limits is not None:
+            if limits.lower is not None or limits.upper is not None:
+                raise ParameterError("limits for a QuaternionDMP bound the angular motion; "
+                                     "an orientation has no workspace box (lower/upper None)")
+            traj = self.rollout(q0, omega0, goal, tau, dt, duration, coupling)
+            return within_limits(self, traj, limits, policy, lambda k: self.rollout(
+                q0, omega0 / k, goal, k * tau, dt, None if duration is None else k * duration,
+                coupling), view=pose_view)
         n = self._n_steps(tau, dt, duration)
         runner = self.runner(q0, goal, dt, yd0=omega0, tau=tau)
         q, omega = np.empty((n, 4)), np.empty((n, 3))
@@ -400,9 +417,16 @@ class QuaternionDMP(Primitive):
 
     def runner(self, y0: ArrayLike | None = None, goal: ArrayLike | None = None,
                dt: float | None = None, yd0: ArrayLike | None = None,
-               tau: float | None = None) -> QuaternionDMPRunner:
-        """A :class:`QuaternionDMPRunner`; ``step(coupling)`` returns ``(q (4,), omega (3,))``."""
+               tau: float | None = None, limits: Limits | None = None,
+               policy: str = "scale") -> QuaternionDMPRunner:
+        """A :class:`QuaternionDMPRunner`; ``step(coupling)`` returns ``(q (4,), omega (3,))``.
+
+        ``limits``: the planned rollout is checked at construction, ``tau`` stretched (or
+        the runner refused), as for :meth:`motorbase.DMP.runner`.
+        """
         q0, omega0, goal, tau, dt = self._defaults(y0, yd0, goal, tau, dt)
+        if limits is not None:
+            tau, omega0 = planned_stretch(self, q0, omega0, goal, tau, dt, limits, policy)
         return QuaternionDMPRunner(self._chart, q0, omega0, goal, tau, dt, self.unit_tol)
 
     # ---------------------------------------------------------- serialisation

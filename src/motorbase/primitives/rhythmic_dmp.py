@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.limits import Limits
 from ..core.trajectory import Trajectory
 from ..core.vonmises import DEFAULT_WIDTH_FACTOR, VonMisesBasis
 from ..errors import ParameterError, TrajectoryError
@@ -165,7 +166,8 @@ class RhythmicDMP(_PeriodicPrimitive):
     def rollout(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
                 goal: ArrayLike | None = None, tau: float | None = None,
                 amplitude: ArrayLike | None = None, phase0: float = 0.0, dt: float | None = None,
-                duration: float | None = None, coupling: Any = None) -> Trajectory:
+                duration: float | None = None, coupling: Any = None,
+                limits: Limits | None = None, policy: str = "scale") -> Trajectory:
         """Execute the primitive; return the trajectory sampled every ``dt`` from t = 0.
 
         Parameters
@@ -182,10 +184,15 @@ class RhythmicDMP(_PeriodicPrimitive):
             (scaled with ``tau``).
         coupling : None, (c_v, c_a) or CouplingTerm, optional
             Runs the runner loop (:mod:`motorbase.core.coupling`).
+        limits : Limits, optional
+            Bounds the rollout must respect; a rollout that breaks one has its period
+            stretched, ``tau' = k tau`` (``yd0 / k``, ``duration k``), re-checked
+            (``meta["time_scale"] = k``); workspace violations raise. ``None``: no check.
+        policy : {"scale", "raise"}
 
         Returns
         -------
         Trajectory
         """
         return self._execute(y0, yd0, goal, tau, amplitude, dt, duration, coupling,
-                             (1.0, float(phase0)))
+                             (1.0, float(phase0)), limits, policy)

@@ -45,6 +45,7 @@ from numpy.typing import ArrayLike
 
 from ..core.basis import GaussianBasis
 from ..core.limit_cycle import RADIAL_LAWS, LimitCycle
+from ..core.limits import Limits
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..core.vonmises import DEFAULT_WIDTH_FACTOR, VonMisesBasis
@@ -328,7 +329,8 @@ class TransientRhythmicDMP(_PeriodicPrimitive):
                 goal: ArrayLike | None = None, tau: float | None = None,
                 amplitude: ArrayLike | None = None, canonical_start: Start | None = None,
                 dt: float | None = None, duration: float | None = None,
-                coupling: Any = None) -> Trajectory:
+                coupling: Any = None, limits: Limits | None = None,
+                policy: str = "scale") -> Trajectory:
         """Execute the primitive from rest (default: the first demonstration's start).
 
         Parameters
@@ -338,6 +340,8 @@ class TransientRhythmicDMP(_PeriodicPrimitive):
             is nearest to ``y0`` unless ``canonical_start = (rho0, phi0)`` is given.
         goal, tau, amplitude, dt, duration, coupling
             As for :meth:`RhythmicDMP.rollout`; ``tau`` scales period and transient alike.
+        limits, policy
+            As for :meth:`RhythmicDMP.rollout` (the stretch scales period and transient).
 
         Returns
         -------
@@ -348,7 +352,7 @@ class TransientRhythmicDMP(_PeriodicPrimitive):
             canonical_start = (LimitCycle(self.gamma_, self.radial).check_start(canonical_start[0]),
                                float(canonical_start[1]))
         return self._execute(y0, yd0, goal, tau, amplitude, dt, duration, coupling,
-                             canonical_start)
+                             canonical_start, limits, policy)
 
     def to_rhythmic(self) -> RhythmicDMP:
         """The standard rhythmic DMP this model equals on the cycle (rho = 1).
