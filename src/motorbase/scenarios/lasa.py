@@ -13,6 +13,9 @@ Metrics (all positions in mm, times in ms):
   others (human variability plus generalisation error); ``heldout_rmse_mm_mean_by_scaling``
   repeats it for the DMP forcing scalings in ``compare_scalings``;
 * ``fit_time_ms_*``, ``rollout_time_ms_*`` -- wall-clock per call;
+* ``lasa_cross`` -- the cross-shape search of issue 11 (:mod:`._lasa_cross`): one database of
+  all 210 demonstrations, 900 start-to-start queries (``cross_pairs`` of them in a small run),
+  counts of answered / refused queries and the new movements' peak speed over the demos';
 * on a few shapes: ``new_goal_end_error_mm_max`` -- distance to a shifted goal at ``t = tau``,
   and ``time_scaling_deviation_mm_max`` -- ``rollout(tau = k tau_, dt = k dt_)`` against the
   reproduction at the same phase (the exact discretisation makes them equal to rounding).
@@ -31,9 +34,10 @@ from ..core.trajectory import Trajectory
 from ..datasets import lasa
 from ..errors import ParameterError
 from ..primitives import DMP
-from ._base import ProgressCallback, ScenarioResult, merge_config
+from ._base import ProgressCallback, ScenarioResult, Target, merge_config
+from ._lasa_cross import build_lasa_index, lasa_cross
 
-__all__ = ["run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "HEADLINE"]
+__all__ = ["run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "HEADLINE", "TARGETS"]
 
 TITLE = "LASA handwriting: DMP reproduction and generalisation on 30 real shapes"
 HEADLINE = ["rmse_mm_mean", "rmse_mm_max", "heldout_rmse_mm_mean", "fit_time_ms_mean"]
@@ -48,9 +52,10 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "generalization_shapes": ["Angle", "Sshape", "Snake"],
     "goal_offsets_mm": [[12.0, 0.0], [-8.0, 10.0], [0.0, -12.0]],
     "tau_scales": [0.5, 2.0],
+    "cross_pairs": None,                 # lasa_cross: None = all 30 x 30 queries, 0 = skip
 }
 SMALL_CONFIG: dict[str, Any] = {**DEFAULT_CONFIG, "shapes": ["Angle", "Sine", "Snake"],
-                                "generalization_shapes": ["Angle"]}
+                                "generalization_shapes": ["Angle"], "cross_pairs": 30}
 
 
 def _rmse(a: np.ndarray, b: np.ndarray) -> float:
@@ -318,6 +323,21 @@ def run(config: dict[str, Any] | None, out_dir: Path,
     report(done + 2, total, "plot generalisation")
     if items:
         figures["generalization"] = _plot_generalization(items, out_dir)
-    report(total, total, "done")
     metrics = _summary(fits, [g for _, g in items], cfg)
+    if cfg["cross_pairs"] != 0:
+        report(total - 1, total, "cross-shape search (limits)")
+        index, demo_speed = build_lasa_index(lasa.load_all())
+        metrics["lasa_cross"] = lasa_cross(index, lasa.load_all(), demo_speed, cfg["cross_pairs"])
+    report(total, total, "done")
     return ScenarioResult(metrics=metrics, figures=figures)
+
+
+# the cross-shape search of issue 11 (``lasa_cross``, see :mod:`._lasa_cross`)
+TARGETS = [
+    Target("lasa_cross.answered_beyond_limits", "==", 0, "issue 11",
+           "no new LASA movement breaks the limits derived from the demonstrations"),
+    Target("lasa_cross.max_speed_ratio", "<=", 1.5, "issue 11",
+           "peak speed of every new movement <= 1.5 x the demonstrations' peak"),
+    Target("lasa_cross.n_queries", "==", 900, "issue 11",
+           "all 30 x 30 shape-to-shape queries answered or refused", small=False),
+]
