@@ -106,7 +106,7 @@ def test_periodic_period_is_stretched(cls):
     lim = Limits(velocity=np.abs(plain.yd).max(axis=0) / 1.5)
     out = prim.rollout(limits=lim)
     k = out.meta["time_scale"]
-    assert 1.5 <= k < 1.52 and lim.check(out).ok
+    assert 1.5 <= k < 1.55 and lim.check(out).ok   # <= 2 rounds of re-checking
     assert out.duration == pytest.approx(k * plain.duration, abs=prim.dt_)
     again = prim.rollout(tau=k * prim.tau_, yd0=prim.yd0_ / k)
     np.testing.assert_array_equal(out.y, again.y)

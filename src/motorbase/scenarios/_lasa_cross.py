@@ -9,6 +9,9 @@ within the limits the index derived from its clips (box + 10 % margin, peak spee
 acceleration / jerk x 1.5, :meth:`motorbase.Limits.from_demonstrations`), or refused with
 :class:`~motorbase.errors.InfeasibleMovementError` or a documented search error
 (:class:`~motorbase.errors.ParameterError`); :func:`lasa_cross` counts each.
+``max_speed_ratio`` is the new movements' peak speed over the database's (the bound's
+reference, limit 1.5); ``max_speed_ratio_own_shapes`` over the faster of the two shapes' own
+demonstrations (not bounded by the index: it is a statement about all its clips).
 """
 
 from __future__ import annotations
@@ -51,7 +54,9 @@ def lasa_cross(index: SearchIndex, shapes: dict[str, list[Trajectory]], demo_spe
         pairs = [pairs[i] for i in sorted(pick)]
     counts = {"answered": 0, "refused_infeasible": 0, "refused_search": 0,
               "answered_beyond_limits": 0, "time_scaled": 0}
-    speed_ratio, stretch, refusals = [], [], []
+    speed_ratio, own_ratio, stretch, refusals = [], [], [], []
+    own = {name: max(float(np.linalg.norm(np.gradient(d.y, d.t, axis=0), axis=1).max())
+                     for d in demos) for name, demos in shapes.items()}
     start_time = time.perf_counter()
     for a, b in pairs:
         start, goal = shapes[a][0].y[0], shapes[b][1].y[0]
@@ -68,12 +73,15 @@ def lasa_cross(index: SearchIndex, shapes: dict[str, list[Trajectory]], demo_spe
         counts["answered"] += 1
         counts["answered_beyond_limits"] += int(not index.limits.check(traj).ok)
         counts["time_scaled"] += int(rep.time_scale > 1.0)
-        speed_ratio.append(float(np.linalg.norm(traj.yd, axis=1).max()) / demo_speed)
+        peak = float(np.linalg.norm(traj.yd, axis=1).max())
+        speed_ratio.append(peak / demo_speed)
+        own_ratio.append(peak / max(own[a], own[b]))
         stretch.append(rep.time_scale)
     ratios = np.asarray(speed_ratio) if speed_ratio else np.zeros(1)
     return {"n_queries": len(pairs), **counts,
             "max_speed_ratio": float(ratios.max()),
             "median_speed_ratio": float(np.median(ratios)),
+            "max_speed_ratio_own_shapes": float(max(own_ratio, default=0.0)),
             "max_time_scale": float(max(stretch, default=1.0)),
             "demo_peak_speed_mm_s": demo_speed,
             "wall_time_s": time.perf_counter() - start_time,
