@@ -195,3 +195,24 @@ def test_ilc_plants_stretch_the_plan_and_refuse_excessive_commands():
     assert plant.run(zero).completed
     with pytest.raises(InfeasibleMovementError):
         plant.run(zero + 50.0)          # a learned coupling asking for far more speed
+
+
+def test_coupled_arms_plant_stretches_tau_and_refuses_fast_commands():
+    from motorbase.coupling.errors_sources import RelativePositionError
+    from motorbase.coupling.plants import CoupledArmsPlant
+    from motorbase.sim import BoxSpring, PointMassArms
+
+    demos = [make_demo(n_dims=3, n_steps=201, duration=1.0, seed=s) for s in (1, 2)]
+    dmps = [DMP(n_basis=15).fit(d) for d in demos]
+    env = PointMassArms(2, 3, dt=0.005, box=BoxSpring([0.0, 0.3, 0.0]))
+    source = RelativePositionError([0.0, 0.3, 0.0], lf=(0, 1))
+    peak = max(np.abs(d.rollout(dt=0.005).yd).max() for d in dmps)
+    plant = CoupledArmsPlant(dmps, env, source, limits=Limits(velocity=peak / 2))
+    assert plant.tau == pytest.approx(2.0 * dmps[0].tau_, rel=0.01)
+    assert plant.nominal_tau == dmps[0].tau_               # the ILC grid is unchanged
+    zero = np.zeros((plant.phase_grid.size, plant.n_channels))
+    assert plant.run(zero).completed
+    with pytest.raises(InfeasibleMovementError):
+        plant.run(zero + 200.0)
+    with pytest.raises(InfeasibleMovementError):
+        CoupledArmsPlant(dmps, env, source, limits=Limits(velocity=peak / 2), policy="raise")
