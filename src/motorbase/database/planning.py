@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.sparse.csgraph import dijkstra
 
+from ..core.limits import check_limits_argument
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
 from ..primitives.dmp import DMP
@@ -96,14 +97,19 @@ class SymbolicPlanner:
         return value
 
     def plan(self, start_symbol: int, goal_symbol: int, level: int = -1,
-             lam: float = 0.1) -> Plan:
+             lam: float = 0.1, limits: Any = "index") -> Plan:
         """Cheapest symbol sequence from ``start_symbol`` to ``goal_symbol`` and its movement.
+
+        ``limits`` as for :func:`~motorbase.database.synthesize.synthesize`: the index's
+        derived limits by default (``"index"``), a ``Limits`` to override, ``None`` for none.
 
         Raises
         ------
         ParameterError
             Unknown symbols, equal start and goal, or no path at this level (the message
             names the finest level where the two are connected, if any).
+        InfeasibleMovementError
+            The movement cannot respect the limits (a node outside the box).
         """
         lv = self._level(level)
         a = self._check_symbol(start_symbol, lv, "start_symbol")
@@ -121,8 +127,10 @@ class SymbolicPlanner:
             path.append(int(pred[path[-1]]))
         symbols = self.index.graphs.nodes[lv][path[::-1]]
         tree = self.index.tree
+        if isinstance(limits, str) and limits == "index":
+            limits = self.index.limits
         joined = join_nodes(self.index, [symbols], lv, tree.representative[a],
-                            tree.representative[b], lam)
+                            tree.representative[b], lam, limits=check_limits_argument(limits))
         return Plan(symbols, lv, float(dist[lb]), joined.trajectory, joined.to_dmp())
 
     def _connected_hint(self, a: int, b: int, level: int) -> str:
