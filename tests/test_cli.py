@@ -55,7 +55,9 @@ def test_fit_rollout_round_trip_csv(tmp_path, planar_demo):
 
 def test_rollout_options_goal_tau_dt(tmp_path, planar_demo):
     planar_demo.to_csv(tmp_path / "demo.csv")
-    assert invoke("fit", tmp_path / "demo.csv", "-o", tmp_path / "p.json").exit_code == 0
+    # goal-start scaling reaches a new goal at t = tau (the default, pastor, converges after tau)
+    assert invoke("fit", tmp_path / "demo.csv", "-o", tmp_path / "p.json",
+                  "--param", "scaling=goal-start").exit_code == 0
     res = invoke("rollout", tmp_path / "p.json", "--goal=-1,2", "--tau", 2.0, "--dt", 0.01,
                  "-o", tmp_path / "out.npz")
     assert res.exit_code == 0, res.output
@@ -188,7 +190,7 @@ def test_demo_runs_every_scenario_and_keeps_going_after_a_failure(tmp_path, monk
     out = tmp_path / "out"
     res = invoke("demo", "--small", "--out", out)
     assert res.exit_code == 2
-    assert json.loads((out / "fine" / "metrics.json").read_text()) == {"value_m": 2.0}
+    assert json.loads((out / "fine" / "metrics.json").read_text()) == {"value_m": 2.0, "targets": []}
     report = (out / "report.html").read_text()
     assert "the data went missing" in report and "value_m" in report
     assert "report:" in res.stdout and "1 scenario(s) failed" in res.stderr

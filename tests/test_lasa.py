@@ -81,3 +81,27 @@ def test_dmp_reproduces_a_lasa_demo_to_hundredths_of_a_mm():
     out = DMP(n_basis=50).fit(demo).rollout()
     rmse = np.sqrt(np.mean(np.sum((out.y - demo.y) ** 2, axis=1)))
     assert rmse < 0.02      # mm; measured 0.0054 mm
+
+
+def test_default_scaling_keeps_a_new_goal_near_the_shape():
+    """Issue 11 item 3: a 12 mm goal shift on the 39 mm tall Angle shape.
+
+    ``scaling="goal-start"`` (the 0.1.0 default) multiplies the y forcing by
+    ``(g' - y0)/(g - y0) = -8.9/3.1``, so the path swings to y = -116 mm. The default (Pastor
+    et al. 2009) adds the spring response to ``K (g' - g)(1 - x)``, a pure shift of the shape.
+    """
+    from motorbase import DMP
+
+    demo = lasa.load_shape("Angle")[0]
+    dmp = DMP(n_basis=50).fit(demo)
+    assert dmp.scaling == "pastor"
+    goal = np.array([0.0, -12.0])
+    out = dmp.rollout(goal=goal, tau=2 * dmp.tau_)     # until t = tau (the demo ends moving)
+    shift = goal - dmp.goal_
+    lo = demo.y.min(axis=0) + np.minimum(shift, 0) - 1.0         # 1 mm tolerance
+    hi = demo.y.max(axis=0) + np.maximum(shift, 0) + 1.0
+    assert np.all(out.y >= lo) and np.all(out.y <= hi)
+    # at t = tau the spring response to the shift still lags by 2.5 % of the 12 mm shift
+    assert np.linalg.norm(out.y[-1] - goal) < 0.05 * np.linalg.norm(shift)
+    old = DMP(n_basis=50, scaling="goal-start").fit(demo).rollout(goal=goal, tau=2 * dmp.tau_)
+    assert old.y[:, 1].min() < -100.0                             # the defect the default avoids

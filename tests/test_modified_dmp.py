@@ -85,8 +85,8 @@ def test_zero_forcing_starts_without_acceleration_unlike_standard_dmp(shape_kw):
     # the sampled acceleration is the model's: it matches second differences of positions
     fd = (out.y[2:] - 2 * out.y[1:-1] + out.y[:-2]) / DT**2
     assert np.abs(fd - out.ydd[1:-1]).max() < 1e-2 * np.abs(out.ydd).max()  # O(dt) at kinks
-    # standard DMP, same spring-damper constants, zero weights, same start and goal
-    std = DMP(n_basis=20, alpha_z=20.0, beta_z=5.0).fit(Trajectory(out.t[:801], out.y[:801]))
+    # standard (Ijspeert goal-start) DMP, same spring-damper constants, zero weights, same ends
+    std = DMP(n_basis=20, alpha_z=20.0, beta_z=5.0, scaling="goal-start").fit(Trajectory(out.t[:801], out.y[:801]))
     std.weights_ = np.zeros_like(std.weights_)
     y0, g, tau = dmp.y0_, dmp.goal_, dmp.tau_
     first = std.rollout(y0=y0, yd0=np.zeros(2), goal=g, tau=tau).ydd[0]

@@ -79,11 +79,18 @@ def test_lasa_small_metrics(lasa_small):
     assert m["rmse_mm_max_shape"] == max(m["rmse_mm"], key=m["rmse_mm"].get)
     # temporal scaling with dt scaled alike is the same discrete system: equal to rounding
     assert m["time_scaling_deviation_mm_max"] < 1e-8
-    # goal-start scaling maps the reproduction affinely, so new goals are reached as well
+    # pastor scaling (default) shifts the shape to a new goal: at t = tau the path is within a
+    # few per cent of the 12 mm goal shifts (0.32 mm measured) and stays inside the box swept by
+    # the demonstration's box translated to the new goal (1e-3 mm; goal-start: 117 mm on Angle)
+    assert m["dmp_scaling"] == "pastor"
     assert m["new_goal_end_error_mm_max"] < 0.5
+    assert m["new_goal_excursion_mm_max"] < 1.0
     # other demonstrations are mm away (human variability), far above the fit error
     assert m["heldout_rmse_mm_mean"] > 10 * m["rmse_mm_max"]
     assert set(m["heldout_rmse_mm_mean_by_scaling"]) == {"goal-start", "pastor"}
+    # the default generalises better to the other demonstrations than goal-start (4.0 vs 15.8)
+    by = m["heldout_rmse_mm_mean_by_scaling"]
+    assert by["pastor"] < 0.5 * by["goal-start"]
     assert m["fit_time_ms_mean"] > 0 and m["rollout_time_ms_mean"] > 0
 
 

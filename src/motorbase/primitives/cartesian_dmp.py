@@ -52,7 +52,8 @@ class CartesianDMP(Primitive):
     n_basis, alpha_z, beta_z, x_end, width_rule, ridge, hold
         Shared by both parts (see :class:`motorbase.DMP`).
     position_scaling, position_fit : str
-        ``scaling`` and ``fit_method`` of the position :class:`~motorbase.DMP`.
+        ``scaling`` (default ``"pastor"``, as :class:`~motorbase.DMP`) and ``fit_method`` of the
+        position :class:`~motorbase.DMP`.
     orientation_scaling, orientation_fit : str
         ``scaling`` and ``fit_method`` of the :class:`QuaternionDMP`.
     refine, unit_tol
@@ -72,7 +73,7 @@ class CartesianDMP(Primitive):
 
     def __init__(self, n_basis: int = 30, alpha_z: float = 25.0, beta_z: float | None = None,
                  x_end: float = 0.01, width_rule: str = "reference", ridge: float = 1e-10,
-                 hold: str = "cubic", position_scaling: str = "goal-start",
+                 hold: str = "cubic", position_scaling: str = "pastor",
                  position_fit: str = "positions", orientation_scaling: str = "goal-start",
                  orientation_fit: str = "forcing-ls", refine: int = 3,
                  unit_tol: float = 1e-3) -> None:

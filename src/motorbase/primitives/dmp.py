@@ -8,7 +8,7 @@ Per degree of freedom, with position ``y``, scaled velocity ``z = tau dy/dt`` an
     tau dx/dt = -alpha_x x,                     x(0) = 1
     f(x)      = s * x * sum_i phi_i(x) w_i,     phi_i = psi_i / sum_j psi_j
 
-The scale ``s`` is chosen by ``scaling``:
+The scale ``s`` is chosen by ``scaling`` (default ``"pastor"``):
 
 ``"goal-start"``  ``s = g - y0`` (Ijspeert et al. 2013, eq. 2.3): spatial scaling with the goal.
 ``"amplitude"``   ``s = A``, the demonstration's range ``max(y) - min(y)`` (Schaal's ``dcp.m``):
@@ -17,7 +17,15 @@ The scale ``s`` is chosen by ``scaling``:
 ``"pastor"``      Pastor et al. 2009 / Hoffmann et al. 2009 (ICRA), with ``K = alpha_z beta_z``,
                   ``D = alpha_z``: ``tau dz/dt = K (g - y) - D z - K (g - y0) x + K x sum phi_i w_i``.
                   The ``(g - y0)`` factor moves out of the forcing term, so the system stays
-                  well behaved when the goal moves or equals the start.
+                  well behaved when the goal moves or equals the start. The default: a new goal
+                  ``g'`` adds the response of the spring-damper to the input
+                  ``K (g' - g)(1 - x)``, which starts at zero and only shifts the shape, so the
+                  path stays near the demonstration's shape (on LASA held-out demonstrations:
+                  5.5 mm mean RMSE against 21 mm for ``"goal-start"``). The price: at
+                  ``t = tau`` that response still lags the goal shift by a few per cent of
+                  ``|g' - g|`` (it converges after ``tau``); use ``"goal-start"`` where the
+                  path must reach a new goal exactly at ``t = tau`` and ``g - y0`` is large in
+                  every dimension.
 
 Because the transformation system is linear in ``(y, z)`` and the phase has a closed form,
 the input is known in advance and the rollout is computed by the exact discretisation of
@@ -79,8 +87,10 @@ class DMP(SpringDamperPrimitive):
         Phase value at ``t = tau``; sets ``alpha_x = -ln(x_end)`` (tau is the duration).
     width_rule : {"reference", "jsi", "overlap"}
         Kernel width rule (:mod:`motorbase.core.basis`).
-    scaling : {"goal-start", "amplitude", "none", "pastor"}
-        Forcing-term scaling (module docstring).
+    scaling : {"pastor", "goal-start", "amplitude", "none"}, default "pastor"
+        Forcing-term scaling (module docstring). ``"goal-start"`` was the default in 0.1.0;
+        with a new goal it rescales the forcing term by ``(g' - y0)/(g - y0)`` per dimension,
+        which swings far off the shape when ``g - y0`` is small in some dimension.
     fit_method : {"positions", "forcing-ls", "forcing-lwr"}
         How ``fit`` learns the weights (module docstring).
     ridge : float, default 1e-10
@@ -111,7 +121,7 @@ class DMP(SpringDamperPrimitive):
     """
 
     def __init__(self, n_basis: int = 30, alpha_z: float = 25.0, beta_z: float | None = None,
-                 x_end: float = 0.01, width_rule: str = "reference", scaling: str = "goal-start",
+                 x_end: float = 0.01, width_rule: str = "reference", scaling: str = "pastor",
                  fit_method: str = "positions", ridge: float = 1e-10, hold: str = "cubic") -> None:
         if isinstance(n_basis, bool) or not isinstance(n_basis, (int, np.integer)) or n_basis < 2:
             raise ParameterError(f"n_basis must be an integer >= 2, got {n_basis!r}")

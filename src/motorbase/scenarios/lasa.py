@@ -14,7 +14,9 @@ Metrics (all positions in mm, times in ms):
   repeats it for the DMP forcing scalings in ``compare_scalings``;
 * ``fit_time_ms_*``, ``rollout_time_ms_*`` -- wall-clock per call;
 * on a few shapes: ``new_goal_end_error_mm_max`` -- distance to a shifted goal at ``t = tau``,
-  and ``time_scaling_deviation_mm_max`` -- ``rollout(tau = k tau_, dt = k dt_)`` against the
+  ``new_goal_excursion_mm_max`` -- the farthest any new-goal path leaves the box swept by the
+  demonstration's bounding box translated from its goal to the new one (``scaling="goal-start"`` on Angle: ~100 mm; the default
+  ``"pastor"``: ~0), and ``time_scaling_deviation_mm_max`` -- ``rollout(tau = k tau_, dt = k dt_)`` against the
   reproduction at the same phase (the exact discretisation makes them equal to rounding).
 """
 
@@ -42,9 +44,9 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "shapes": "all",                     # "all" or a list of shape names
     "demo": 0,                           # demonstration (0-6) each DMP is fitted to
     "n_basis": 50,
-    "dmp": {},                           # further DMP hyper-parameters, e.g. {"scaling": "pastor"}
+    "dmp": {},                           # further DMP hyper-parameters, e.g. {"scaling": "amplitude"}
     "heldout": True,                     # compare against the other 6 demonstrations
-    "compare_scalings": ["pastor"],      # held-out error also with these DMP scalings
+    "compare_scalings": ["goal-start"],  # held-out error also with these DMP scalings
     "generalization_shapes": ["Angle", "Sshape", "Snake"],
     "goal_offsets_mm": [[12.0, 0.0], [-8.0, 10.0], [0.0, -12.0]],
     "tau_scales": [0.5, 2.0],
@@ -127,6 +129,13 @@ def _generalize(fitted: dict[str, Any], cfg: dict[str, Any]) -> dict[str, Any]:
     goals = dmp.goal_ + np.asarray(cfg["goal_offsets_mm"], dtype=float)
     paths = dmp.rollout_batch(goals=goals)                      # (B, T, 2)
     end_error = float(np.max(np.linalg.norm(paths[:, -1] - goals, axis=1)))
+    # how far each new-goal path leaves the box swept by the demonstration's bounding box
+    # when it is translated from the old goal to the new one
+    shift = goals - dmp.goal_                                             # (B, 2)
+    lo = (fitted["demo"].y.min(axis=0) + np.minimum(shift, 0.0))[:, None, :]   # (B, 1, 2)
+    hi = (fitted["demo"].y.max(axis=0) + np.maximum(shift, 0.0))[:, None, :]
+    outside = np.maximum(lo - paths, 0.0) + np.maximum(paths - hi, 0.0)
+    excursion = float(np.max(np.linalg.norm(outside, axis=2)))
     scaled = {}
     deviation = 0.0
     for k in cfg["tau_scales"]:
@@ -135,7 +144,8 @@ def _generalize(fitted: dict[str, Any], cfg: dict[str, Any]) -> dict[str, Any]:
         scaled[k] = out
         n = min(out.n_steps, repro.n_steps)
         deviation = max(deviation, float(np.max(np.abs(out.y[:n] - repro.y[:n]))))
-    return {"goals": goals, "paths": paths, "end_error": end_error, "scaled": scaled,
+    return {"goals": goals, "paths": paths, "end_error": end_error, "excursion": excursion,
+            "scaled": scaled,
             "deviation": deviation}
 
 
@@ -262,6 +272,7 @@ def _summary(fits: list[dict[str, Any]], gens: list[dict[str, Any]],
     if gens:
         metrics["generalization_shapes"] = [g["name"] for g in gens]
         metrics["new_goal_end_error_mm_max"] = max(g["end_error"] for g in gens)
+        metrics["new_goal_excursion_mm_max"] = max(g["excursion"] for g in gens)
         metrics["time_scaling_deviation_mm_max"] = max(g["deviation"] for g in gens)
     metrics["rmse_mm"] = rmse
     if cfg["heldout"]:
