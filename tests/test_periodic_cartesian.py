@@ -128,3 +128,18 @@ def test_bad_input_messages():
         PeriodicCartesianDMP().fit(pose_trajectory(t, np.zeros((t.size, 3)), spin))
     with pytest.raises(ParameterError, match="kind"):
         PeriodicCartesianDMP(kind="discrete")
+
+
+def test_angular_velocity_matches_analytic(case):
+    """Issue 11 item 6: on the cyclic part the world angular velocity of a default fit is within
+    1 % RMS of the demonstration's analytic one (0.1.0 default width: 2.1 %; measured 7e-5)."""
+    kind, demo, model = case
+    out = model.rollout(duration=demo.duration)
+    sel = out.t > 3 * PERIOD
+    h = 1e-6                                            # central difference of the analytic pose
+    qp, qm = wiping_pose(out.t[sel] + h, kind == "transient")[1], \
+        wiping_pose(out.t[sel] - h, kind == "transient")[1]
+    q = wiping_pose(out.t[sel], kind == "transient")[1]
+    ref = angular_velocity(q, (qp - qm) / (2 * h))
+    got = angular_velocity(out.y[sel, 3:], out.yd[sel, 3:])
+    assert np.sqrt(np.mean((got - ref) ** 2)) < 1e-2 * np.sqrt(np.mean(ref**2))

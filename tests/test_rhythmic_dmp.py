@@ -48,7 +48,7 @@ def test_von_mises_basis_normalised_periodic_and_slope():
     h = 1e-6
     numeric = (basis.normalized(phi + h) - basis.normalized(phi - h)) / (2 * h)
     np.testing.assert_allclose(slope, numeric, atol=1e-7)
-    assert basis.widths[0] == pytest.approx(2.5 * 12)
+    assert basis.widths[0] == pytest.approx(1.0 * 12)          # default width_factor 1.0
     np.testing.assert_allclose(basis.activations(basis.centers)[np.arange(12), np.arange(12)], 1.0)
 
 
@@ -263,3 +263,35 @@ def test_bad_input_messages(demo):
         RhythmicDMP(n_basis=1)
     with pytest.raises(ParameterError, match="fit_method"):
         RhythmicDMP(fit_method="euler")
+
+
+# ------------------------------------------------ derivatives (issue 11 item 6)
+HARMONICS = [(1.0, 0.0), (0.5, 0.7), (0.25, 1.9), (0.12, -0.4)]     # (amplitude, phase) of k w
+
+
+def four_harmonics(t, order=0, period=PERIOD):
+    """``sum_k a_k sin(k w t + p_k)`` and its analytic time derivatives (order 0, 1, 2)."""
+    w = 2 * np.pi / period
+    return np.c_[sum(a * (k * w) ** order * np.sin(k * w * t + p + order * np.pi / 2)
+                     for k, (a, p) in enumerate(HARMONICS, 1))]
+
+
+def _rel_rms(a, b):
+    return float(np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b**2)))
+
+
+@pytest.mark.parametrize("width_factor, vel_bound, acc_bound",
+                         [(None, 1e-2, 3e-2), (2.5, None, None)])
+def test_default_fit_velocity_and_acceleration_match_analytic(width_factor, vel_bound, acc_bound):
+    """Default width ``h = N``: the limit cycle's yd and ydd are within 1 % / 3 % (RMS) of the
+    analytic derivatives of a 4-harmonic signal (measured 0.016 % / 0.16 %). ``h = 2.5 N``
+    (the 0.1.0 default) leaves a ripple at N x the frequency: 2.6 % / 27 %."""
+    t = np.arange(0, 3 * PERIOD + DT / 2, DT)
+    demo = Trajectory(t, four_harmonics(t), four_harmonics(t, 1), four_harmonics(t, 2))
+    kw = {} if width_factor is None else {"width_factor": width_factor}
+    cyc = RhythmicDMP(**kw).fit(demo, period=PERIOD).cycle(n_samples=400)
+    errors = [_rel_rms(v, four_harmonics(cyc.t, k)) for k, v in enumerate((cyc.y, cyc.yd, cyc.ydd))]
+    if width_factor is None:
+        assert errors[0] < 1e-3 and errors[1] < vel_bound and errors[2] < acc_bound
+    else:
+        assert errors[1] > 1e-2 and errors[2] > 0.1          # the ripple the default removes

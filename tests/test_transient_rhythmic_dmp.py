@@ -235,3 +235,16 @@ def test_periodic_scenario_small_config(tmp_path):
     assert set(result.figures) == {"reproduction", "canonical", "convergence", "push_and_change"}
     for path in result.figures.values():
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_steady_part_derivatives_match_analytic(demo, model):
+    """Issue 11 item 6: after the transient (s = 1), yd and ydd of a default fit follow the
+    analytic derivatives of the figure-8 within 1 % / 3 % RMS (0.1.0 default width: 2.6 % / 27 %)."""
+    out = model.rollout(duration=demo.duration)
+    sel = out.t > T_TR + 1.0
+    t, w = out.t[sel], 2 * np.pi / PERIOD
+    yd = np.c_[w * np.cos(w * t) + 0.4 * w * np.cos(2 * w * t), w * np.cos(2 * w * t)]
+    ydd = np.c_[-w**2 * np.sin(w * t) - 0.8 * w**2 * np.sin(2 * w * t),
+                -2 * w**2 * np.sin(2 * w * t)]
+    for got, ref, bound in ((out.yd[sel], yd, 1e-2), (out.ydd[sel], ydd, 3e-2)):
+        assert np.sqrt(np.mean((got - ref) ** 2)) < bound * np.sqrt(np.mean(ref**2))

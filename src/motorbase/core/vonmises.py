@@ -5,8 +5,16 @@
 DMP's forcing term ``f = r sum_i phi_i w_i``. The kernels are 2 pi-periodic, so the phase need
 never be wrapped. Normalisation is done in log space, so it never divides by an underflowed 0.
 
-Default layout (spec section 1.2): ``c_i = 2 pi (i - 1) / N`` and ``h_i = 2.5 N``
-(the width factor 2.5 is a recollection of Ijspeert 2013 / the JSI papers -- configurable).
+Default layout: ``c_i = 2 pi (i - 1) / N`` and ``h_i = N`` (``width_factor = 1``).
+
+Why ``h = N`` and not the ``2.5 N`` of 0.1.0: near its centre a kernel is a Gaussian of angular
+variance ``1/h``, and equally spaced Gaussians (spacing ``2 pi / N``) normalise to a partition of
+unity whose kernels carry a ripple at ``N`` times the movement frequency of relative size
+``~ exp(-N^2 / (2 h)) = exp(-N / (2 width_factor))`` (Poisson summation of the Gaussian). The
+spring-damper filters that ripple out of the positions, but each time derivative multiplies it by
+about ``N``: with ``h = 2.5 N`` (``N = 25``) a 4-harmonic signal comes back with 0.17 % position,
+2.6 % velocity and 27 % acceleration RMS error; with ``h = N``: 1e-5, 1.6e-4 and 1.6e-3. Keep
+``N / (2 width_factor) >= 12`` when choosing fewer kernels.
 """
 
 from __future__ import annotations
@@ -21,8 +29,8 @@ from .basis import normalize_log_activations, normalized_slope, set_kernel_array
 
 __all__ = ["VonMisesBasis", "DEFAULT_WIDTH_FACTOR"]
 
-#: ``h_i = DEFAULT_WIDTH_FACTOR * N`` (spec section 1.2, [MEM -- verify]).
-DEFAULT_WIDTH_FACTOR = 2.5
+#: ``h_i = DEFAULT_WIDTH_FACTOR * N`` (module docstring: the ripple ``exp(-N / (2 factor))``).
+DEFAULT_WIDTH_FACTOR = 1.0
 
 
 @dataclass(frozen=True)

@@ -76,8 +76,11 @@ class RhythmicDMP(_PeriodicPrimitive):
     alpha_z : float, default 25
     beta_z : float, optional
         Defaults to ``alpha_z / 4`` (critical damping).
-    width_factor : float, default 2.5
-        ``h_i = width_factor * N`` ([MEM -- verify], spec section 1.2).
+    width_factor : float, default 1.0
+        ``h_i = width_factor * N``. Narrower kernels leave a ripple of relative size
+        ``exp(-N / (2 width_factor))`` at N x the movement frequency, amplified ~N times per
+        derivative (:mod:`motorbase.core.vonmises`); 2.5 (the 0.1.0 default) gave 27 % RMS
+        acceleration error on a 4-harmonic signal, 1.0 gives 0.16 %.
     fit_method : {"positions", "forcing-ls", "forcing-lwr"}
         ``"positions"``: ridge least squares of the exact discrete rollout (linear in the
         weights) on the demonstrated positions; ``"forcing-ls"``: ridge regression on

@@ -88,8 +88,9 @@ class TransientRhythmicDMP(_PeriodicPrimitive):
     alpha_z : float, default 25
     beta_z : float, optional
         Default ``alpha_z / 4``.
-    width_factor : float, default 2.5
-        [MEM -- verify].
+    width_factor : float, default 1.0
+        ``h_phi = width_factor N_phi``; as :class:`RhythmicDMP` (narrower kernels put a ripple
+        at N_phi x the frequency into yd and ydd).
     ring_spacing : {"radius", "time"}
         Ring centres equally spaced in radius on ``[rho0, 1]`` (spec 4.1 [DES]) or at equal
         times along the canonical approach from ``rho0`` to ``reach`` (last ring at 1) [DES].
