@@ -244,3 +244,65 @@ def test_cli_recognize_prints_frames_and_errors(recordings, tmp_path):
     bad = runner.invoke(app, ["recognize", "--db", str(store_path), "--stream",
                               str(tmp_path / "missing.npz")])
     assert bad.exit_code == 2 and "no such stream file" in bad.output
+
+
+# ------------------------------------------------- data without generator metadata (issue 11)
+def _strip_generator_meta(rec):
+    """The recording as a reader of real data returns it: no passer_start_s / duration."""
+    import dataclasses
+
+    from motorbase import Trajectory
+
+    meta = {k: v for k, v in rec.passer.meta.items()
+            if k not in ("passer_start_s", "passer_duration_s")}
+    return dataclasses.replace(rec, passer=Trajectory(rec.passer.t, rec.passer.y, meta=meta))
+
+
+def test_rest_is_detected_from_the_data_without_generator_metadata(recordings, full):
+    """Issue 11 item 4: without ``passer_start_s`` the start threshold was 0 and every stream
+    counted as started at frame 2. Rest now comes from the data (passer_progress's dead band)."""
+    stripped = [_strip_generator_meta(r) for r in recordings[::4]]           # 15 recordings
+    rec = Recognizer(build_paired(stripped))
+    assert 0.5 * full.start_threshold < rec.start_threshold < 2 * full.start_threshold
+    rest = make_rest_clip("box", 3.0, rng=np.random.default_rng(3))
+    assert not any(m.started for m in rec.run(rest.passer.y))               # a resting partner
+    for r in recordings[1::20]:                                             # not in the database
+        started = [m.started for m in rec.run(r.passer.y)]
+        onset = r.passer.t[started.index(True)] if any(started) else np.inf
+        assert r.passer.meta["passer_start_s"] <= onset < r.passer.meta["passer_start_s"] + 0.3
+    # the data-derived progress follows the generator's within a few per cent of the way
+    for r in recordings[:3]:
+        est = passer_progress(_strip_generator_meta(r).passer)
+        assert est[0] == 0.0 and np.all(np.diff(est) >= 0)
+        assert np.abs(est - passer_progress(r.passer)).mean() < 0.05
+
+
+@pytest.mark.parametrize("passer_cols, receiver_cols", [
+    (slice(None), [0]), (slice(None), [0, 1]), ([6], slice(None)), ([6, 8], slice(None)),
+    ([6, 7, 8, 11], [0])])                                  # passer hand: columns 6-8
+def test_streams_of_any_width(recordings, passer_cols, receiver_cols):
+    """Issue 11 item 5: 1-D, 2-D, 4-D passer streams and 1-D / 2-D partners (numpy
+    ValueError / IndexError in 0.1.0); the pose has the partner's width, the tracking works."""
+    import dataclasses
+
+    from motorbase import Trajectory
+
+    def cut(r):
+        p, q = r.passer, r.receiver
+        meta = {k: v for k, v in p.meta.items() if k != "relative_markers"}
+        if passer_cols != slice(None):
+            meta["hand_marker"] = 0                         # the hand columns come first
+        return dataclasses.replace(r, passer=Trajectory(p.t, p.y[:, passer_cols], meta=meta),
+                                   receiver=Trajectory(q.t, q.y[:, receiver_cols]))
+
+    recs = [cut(r) for r in recordings[::6]]                                # 10 recordings
+    rec = Recognizer(build_paired(recs))
+    matches = rec.run(recs[0].passer.y)
+    assert matches[-1].partner_pose.shape == (recs[0].receiver.n_dims,)
+    assert matches[-1].hand_position.shape == (min(3, recs[0].receiver.n_dims),)
+    # the retrieved hand moves from the rest posture to the true one (a training clip)
+    hc = list(rec.db.hand_columns)
+    true_end = recs[0].receiver.y[-1, hc]
+    err = np.linalg.norm(matches[-1].hand_position - true_end)
+    # measured: 1.2 cm of 23-29 cm for full passer streams, 11 cm of 50 cm from one coordinate
+    assert err < 0.3 * np.linalg.norm(rec.rest_pose[hc] - true_end)

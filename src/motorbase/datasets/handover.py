@@ -45,7 +45,7 @@ from ..errors import DatasetError, ParameterError
 
 __all__ = ["ACTIONS", "OBJECTS", "PASSER_MARKERS", "RECEIVER_COLUMNS", "HandoverRecording",
            "ObjectSpec", "make_handover_set", "make_recording", "make_rest_clip",
-           "passer_progress", "read_paired_mocap", "two_link_elbow"]
+           "noise_sigma", "passer_progress", "read_paired_mocap", "two_link_elbow"]
 
 PASSER_MARKERS = ("shoulder", "elbow", "hand", "object")
 RECEIVER_COLUMNS = ("hand_x", "hand_y", "hand_z", "elbow_x", "elbow_y", "elbow_z",
@@ -291,9 +291,17 @@ def passer_progress(passer: Trajectory) -> np.ndarray:
     """Fraction of the way the passer has covered at each sample, shape (T,), in [0, 1].
 
     For a synthetic clip: the minimum-jerk profile ``s^3 (10 - 15 s + 6 s^2)`` of
-    ``s = (t - passer_start_s) / passer_duration_s`` (clipped). Otherwise (real data): the
-    hand's distance from its first position over its largest distance, made monotone by a
-    running maximum (``meta["hand_marker"]`` selects the marker, default the first).
+    ``s = (t - passer_start_s) / passer_duration_s`` (clipped). Otherwise (real data, e.g.
+    :func:`read_paired_mocap`) rest is detected from the data: with ``d_n`` the hand's distance
+    from its initial rest position (median of the first 0.1 s) and the dead band
+    ``b = max(RESTING_SIGMAS * sigma, RESTING_FRACTION * max d)`` (``sigma``: the robust
+    sensor-noise estimate of :func:`noise_sigma`),
+
+        progress_n = max_{m <= n} max(d_m - b, 0) / (max d - b)
+
+    so the passer counts as resting (progress 0) until the hand first leaves the band, and
+    a clip that never leaves it (a resting passer) has progress 0 throughout.
+    ``meta["hand_marker"]`` selects the marker (default the first).
     """
     meta = passer.meta
     if "passer_start_s" in meta and "passer_duration_s" in meta:
@@ -301,9 +309,36 @@ def passer_progress(passer: Trajectory) -> np.ndarray:
                          / float(meta["passer_duration_s"]))
     k = int(meta.get("hand_marker", 0))
     hand = passer.y[:, 3 * k:3 * k + 3]
-    dist = np.linalg.norm(hand - hand[0], axis=1)
-    top = dist.max()
-    return np.maximum.accumulate(dist / top) if top > 0 else np.zeros(passer.n_steps)
+    n0 = int(np.searchsorted(passer.t, passer.t[0] + 0.1)) + 1
+    dist = np.linalg.norm(hand - np.median(hand[:max(n0, 1)], axis=0), axis=1)
+    top = float(dist.max())
+    band = max(RESTING_SIGMAS * noise_sigma(hand), RESTING_FRACTION * top)
+    if top <= band:
+        return np.zeros(passer.n_steps)
+    return np.maximum.accumulate(np.maximum(dist - band, 0.0) / (top - band))
+
+
+#: Dead band of :func:`passer_progress` on real data: noise standard deviations of the
+#: hand's distance (3-D: ``|noise|`` has mean ~1.6 sigma, 5 sigma is rarely crossed) ...
+RESTING_SIGMAS = 5.0
+#: ... or this fraction of the largest distance the hand reaches, whichever is larger.
+RESTING_FRACTION = 0.05
+
+
+def noise_sigma(y: np.ndarray) -> float:
+    """Robust per-coordinate sensor-noise standard deviation of samples ``y`` (T, k).
+
+    White noise of variance ``sigma^2`` gives second differences of variance ``6 sigma^2``,
+    while a smooth movement sampled at 100 Hz contributes ``|ydd| dt^2``, far less; the median
+    absolute deviation (``sigma = 1.4826 MAD``, Hampel 1974) ignores the rare large ones.
+    Returns the median over coordinates (0 for fewer than 3 samples).
+    """
+    y = np.asarray(y, dtype=float)
+    if y.shape[0] < 3:
+        return 0.0
+    d2 = y[2:] - 2.0 * y[1:-1] + y[:-2]
+    mad = np.median(np.abs(d2 - np.median(d2, axis=0)), axis=0)
+    return float(np.median(1.4826 * mad / np.sqrt(6.0)))
 
 
 # ------------------------------------------------------------- real paired capture

@@ -1,6 +1,7 @@
 """Online recognition of a partner's motion and the matching response (Yamane et al. 2013).
 
 ``PairedDatabase`` / ``build_paired``   tree + graphs of the observed agent, per-frame partner links
+``build_single``                        the same for labelled single-agent clips (no partner)
 ``Recognizer``                          ``update(observation) -> Match`` in O(tree depth) per frame
 ``ActionClassifier``                    label of a partial clip, confidence growing with evidence
 ``ArmModel`` / ``RetargetStream``       DLS inverse kinematics + smoothing to a robot arm stream
@@ -20,6 +21,7 @@ from .features import FeatureMap, FeatureStream, augment, stack_window, window_a
 from .paired import (
                        PairedDatabase,
                        build_paired,
+                       build_single,
                        load_paired,
                        paired_recordings,
                        save_paired,
@@ -31,7 +33,7 @@ from .retarget import ArmModel, RetargetStream, RobotCommand, RobotTrajectory
 
 __all__ = ["ActionClassifier", "ArmModel", "Classification", "ClassificationReport",
            "FeatureMap", "FeatureStream", "Match", "PairedDatabase", "Recognizer",
-           "RetargetStream", "RobotCommand", "RobotTrajectory", "augment", "build_paired",
+           "RetargetStream", "RobotCommand", "RobotTrajectory", "augment", "build_paired", "build_single",
            "confusion_matrix", "evaluate_classifier", "load_paired", "paired_recordings",
            "save_paired", "stack_window", "store_recordings", "subset_paired",
            "window_activity", "working_level"]

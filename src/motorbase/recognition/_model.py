@@ -6,7 +6,7 @@ costs one gather and one matrix-vector product per quantity:
 
 * emission table ``E`` (K, 2 S + 1) with ``log N(z; mu_k, diag v_k) = E_k . [-z^2/2, z, 1]``,
   i.e. ``E_k = [1/v_k, mu_k / v_k, -(sum log(2 pi v_k) + sum mu_k^2 / v_k) / 2]``;
-* response table ``R`` (K, D_r + 3 D_r + 1 + sum C): the partner pose of node ``k`` is
+* response table ``R`` (K, D_r + Q D_r + 1 + sum C), Q the observed hand coordinates (3): the partner pose of node ``k`` is
   ``r_k(x) = c_k + A_k x`` (``c_k = rbar_k - A_k xbar_k``), then its mean progress and its
   label histograms; ``sum_k w_k R_k`` gives every posterior-weighted output at once.
 
@@ -61,6 +61,9 @@ class NodeModel:
 
 
 def _segment_mean(values: np.ndarray, g: np.ndarray, k: int, n: np.ndarray) -> np.ndarray:
+    """Per-group means (k, C) of ``values`` (N, C); C may be 0 (no partner columns)."""
+    if values.shape[1] == 0:
+        return np.zeros((k, 0))
     return np.stack([np.bincount(g, weights=c, minlength=k) for c in values.T], 1) / n[:, None]
 
 
@@ -83,8 +86,8 @@ def ridge_slopes(x: np.ndarray, y: np.ndarray, g: np.ndarray, k: int,
 
 def _slopes(db: PairedDatabase, nodes: np.ndarray, x: np.ndarray, ridge: float,
             min_clips: int) -> np.ndarray:
-    """Slopes (K, D_r, 3) on the hand position, each from the node's ancestor with
-    ``>= min_clips`` clips, with progress as a nuisance regressor."""
+    """Slopes (K, D_r, Q) on the Q hand coordinates ``x`` (N, Q), each from the node's
+    ancestor with ``>= min_clips`` clips, with progress as a nuisance regressor."""
     tree, y = db.tree, db.partner
     anc = nodes.copy()
     while True:
@@ -93,7 +96,8 @@ def _slopes(db: PairedDatabase, nodes: np.ndarray, x: np.ndarray, ridge: float,
             break
         anc[up] = tree.parent[anc[up]]
     ids = np.unique(anc)
-    out = np.zeros((ids.size, y.shape[1], 3))
+    q = x.shape[1]
+    out = np.zeros((ids.size, y.shape[1], q))
     for depth in np.unique(tree.depth[ids]):
         at = ids[tree.depth[ids] == depth]
         fn = tree.frame_node[depth]
@@ -101,7 +105,7 @@ def _slopes(db: PairedDatabase, nodes: np.ndarray, x: np.ndarray, ridge: float,
         rows = np.flatnonzero(at[pos] == fn)
         xp = np.c_[x[rows], db.progress[rows]]
         out[np.searchsorted(ids, at)] = ridge_slopes(xp, y[rows], pos[rows], at.size,
-                                                     ridge)[:, :, :3]
+                                                     ridge)[:, :, :q]
     return out[np.searchsorted(ids, anc)]
 
 
@@ -117,15 +121,16 @@ def fit_node_model(db: PairedDatabase, level: int, floor: float, min_clips: int,
     var = np.diagonal(tree.cov[nodes], axis1=1, axis2=2) + floor**2
     const = -0.5 * (np.log(var).sum(1) + var.shape[1] * _LOG2PI + (mu * mu / var).sum(1))
     emission = np.hstack([1.0 / var, mu / var, const[:, None]])
-    hand = slice(3 * db.hand_marker, 3 * db.hand_marker + 3)
-    x = db.observed[:, hand]
+    x = db.observed[:, db.observed_hand]                     # (N, Q), Q = 3 for a 3-D marker
+    q = x.shape[1]
     rbar, xbar = _segment_mean(db.partner, local, k, cnt), _segment_mean(x, local, k, cnt)
     d_r = db.partner.shape[1]
-    slope = np.zeros((k, d_r, 3)) if ridge is None else _slopes(db, nodes, x, ridge, min_clips)
+    slope = np.zeros((k, d_r, q)) if ridge is None or d_r == 0 else \
+        _slopes(db, nodes, x, ridge, min_clips)
     slope[:, list(db.config_columns), :] = 0.0  # hand configuration: node means only
     c = rbar - np.einsum("kdq,kq->kd", slope, xbar)
-    blocks = [c, slope.reshape(k, 3 * d_r), _segment_mean(db.progress[:, None], local, k, cnt)]
-    labels, col = {}, 4 * d_r + 1
+    blocks = [c, slope.reshape(k, q * d_r), _segment_mean(db.progress[:, None], local, k, cnt)]
+    labels, col = {}, (q + 1) * d_r + 1
     for key, (codes, classes) in db.labels.items():
         nc = len(classes)
         hist = np.bincount(local * nc + codes, minlength=k * nc).reshape(k, nc) / cnt[:, None]
@@ -137,7 +142,7 @@ def fit_node_model(db: PairedDatabase, level: int, floor: float, min_clips: int,
     first = np.r_[0, np.cumsum(cnt.astype(np.int64))[:-1]]
     return NodeModel(level, nodes, np.ascontiguousarray(emission),
                      np.ascontiguousarray(np.hstack(blocks)), slice(0, d_r),
-                     slice(d_r, 4 * d_r), 4 * d_r, labels, order[first])
+                     slice(d_r, (q + 1) * d_r), (q + 1) * d_r, labels, order[first])
 
 
 def rest_statistics(db: PairedDatabase, start_sigma: float) -> tuple[np.ndarray, float]:

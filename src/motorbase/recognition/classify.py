@@ -27,11 +27,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.trajectory import Trajectory
 from ..datasets.handover import HandoverRecording
 from ..errors import ParameterError
 from ._model import rest_statistics
 from .features import FeatureStream
-from .paired import PairedDatabase, build_paired, subset_paired
+from .paired import PairedDatabase, build_paired, build_single, subset_paired
 from .recognizer import Recognizer
 
 __all__ = ["ActionClassifier", "Classification", "ClassificationReport", "confusion_matrix",
@@ -97,6 +98,27 @@ class ActionClassifier:
                                      "ActionClassifier.update")
         self._last = db.features.n_markers_dims * (db.features.window - 1)
         self.reset()
+
+    @classmethod
+    def from_clips(cls, clips: Sequence[Trajectory], labels: Sequence[str], *,
+                   build_options: dict[str, Any] | None = None,
+                   **classifier_options: Any) -> ActionClassifier:
+        """A classifier of labelled single-agent clips (no partner): :func:`build_single`.
+
+        Parameters
+        ----------
+        clips : sequence of Trajectory
+            Clips sharing one uniform step and width M (any M >= 1).
+        labels : sequence of str
+            The class of each clip.
+        build_options : dict, optional
+            Passed to :func:`build_single` (``window``, ``delta``, ``n_components``, tree
+            options).
+        **classifier_options
+            As the constructor (``tempering``, ``start_sigma`` ...).
+        """
+        db = build_single(clips, labels, label="action", **(build_options or {}))
+        return cls(db, "action", **classifier_options)
 
     def reset(self) -> None:
         """Start a new clip."""

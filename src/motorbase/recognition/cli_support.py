@@ -119,8 +119,10 @@ def recognize_command(db: str | Path, stream: str | Path, *, index: str = "hando
         t = paired.dt * np.arange(obs.shape[0])
     cfg = [paired.partner_columns[c] for c in paired.config_columns]
     label_keys = sorted(paired.labels)
-    columns = ("frame", "t_s", "node", "log_lik", "progress", *label_keys, "hand_x_m",
-               "hand_y_m", "hand_z_m", *cfg, "state", "update_us")
+    hand = [f"hand_{axis}_m" for axis in "xyz"[:len(paired.hand_columns)]]
+    hand += [f"hand_{i}_m" for i in range(3, len(paired.hand_columns))]
+    columns = ("frame", "t_s", "node", "log_lik", "progress", *label_keys, *hand, *cfg,
+               "state", "update_us")
     rows, lat, started_at = [], [], None
     for i, row in enumerate(obs):
         start = time.perf_counter()

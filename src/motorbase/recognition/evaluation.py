@@ -189,8 +189,7 @@ def evaluate_recording(recognizer: Recognizer, recording: HandoverRecording, *,
         hand_config_within_tolerance=float(np.mean(cfg_strict[late])) if late.any()
         else float("nan"),
         rest_max_displacement_m=float(rest_disp[resting].max()) if resting.any() else 0.0,
-        latencies_us=lat * 1e6, t=t, passer_hand=passer.y[:, 3 * db.hand_marker:
-                                                           3 * db.hand_marker + 3],
+        latencies_us=lat * 1e6, t=t, passer_hand=passer.y[:, db.observed_hand],
         true_pose=true, retrieved_pose=pose, progress=prog,
         progress_estimate=np.array([m.progress for m in matches]), objects=tuple(obj),
         skipped=sum(m.skipped for m in matches))

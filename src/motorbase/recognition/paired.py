@@ -30,8 +30,8 @@ from .features import FeatureMap, window_activity
 if TYPE_CHECKING:  # pragma: no cover
     from ..database import MotionStore
 
-__all__ = ["PairedDatabase", "build_paired", "load_paired", "paired_recordings", "save_paired",
-           "store_recordings", "subset_paired"]
+__all__ = ["PairedDatabase", "build_paired", "build_single", "load_paired", "paired_recordings",
+           "save_paired", "store_recordings", "subset_paired"]
 
 PAIRED_KIND = "motorbase.paired"
 
@@ -67,7 +67,8 @@ class PairedDatabase:
     hand_columns, config_columns : tuple of int
         Partner columns of the hand position (3) and of the hand configuration.
     hand_marker : int
-        Which observed marker (3 columns) is the passer's hand.
+        Which observed marker (3 columns) is the passer's hand; :attr:`observed_hand` gives
+        its columns (all columns for a stream narrower than that marker).
     dt : float
         Sampling step (s).
     clip_ids : tuple of int
@@ -102,17 +103,54 @@ class PairedDatabase:
         """Observed coordinates per frame M."""
         return int(self.observed.shape[1])
 
+    @property
+    def observed_hand(self) -> np.ndarray:
+        """Observed columns the partner's pose is regressed on, shape (Q,), Q <= 3.
 
-def _check_pairs(passers: Sequence[Trajectory], partners: Sequence[Trajectory],
+        Columns ``3 hand_marker .. 3 hand_marker + 2`` when the stream holds that 3-D marker;
+        otherwise (a stream of 1, 2 or any other number of coordinates that are not 3-D
+        markers) its first ``min(3, M)`` columns.
+        """
+        return observed_hand_columns(self.hand_marker, self.n_observed)
+
+
+def observed_hand_columns(hand_marker: int, n_observed: int) -> np.ndarray:
+    """Columns of the passer's hand in an ``n_observed``-wide stream (see ``observed_hand``)."""
+    lo = 3 * int(hand_marker)
+    if lo + 3 <= n_observed:
+        return np.arange(lo, lo + 3)
+    return np.arange(min(3, int(n_observed)))
+
+
+def _partner_columns(meta: Mapping[str, Any], n_dims: int,
+                     name: str) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """Hand-position and hand-configuration columns of the partner clip, checked."""
+    hand = tuple(int(c) for c in meta.get("hand_position_columns", range(min(3, n_dims))))
+    config = tuple(int(c) for c in meta.get("hand_config_columns", []))
+    bad = [c for c in hand + config if not 0 <= c < n_dims]
+    if bad:
+        raise TrajectoryError(f"recording {name}: partner meta names columns {bad} but the "
+                              f"partner clip has {n_dims}; fix meta['hand_position_columns'] / "
+                              "meta['hand_config_columns']")
+    return hand, config
+
+
+def _check_pairs(passers: Sequence[Trajectory], partners: Sequence[Trajectory] | None,
                  names: Sequence[str]) -> float:
     if not passers:
         raise ParameterError("no paired recordings to build a paired database from; add "
                              "recordings with roles 'passer' and 'receiver' first")
     dt0 = passers[0].dt
-    for name, p, r in zip(names, passers, partners):
+    for i, (name, p) in enumerate(zip(names, passers)):
         if p.dt is None or dt0 is None or abs(p.dt - dt0) > 1e-6 * dt0:
             raise TrajectoryError(f"recording {name}: passer clips must share one uniform step "
                                   f"(first has {dt0}, this one {p.dt}); resample them")
+        if partners is None:
+            if p.n_dims != passers[0].n_dims:
+                raise TrajectoryError(f"clip {name}: {p.n_dims} dimensions, the first clip has "
+                                      f"{passers[0].n_dims}")
+            continue
+        r = partners[i]
         if p.n_steps != r.n_steps or not np.allclose(p.t, r.t, rtol=1e-9, atol=1e-12):
             raise TrajectoryError(f"recording {name}: passer and partner clips are not in sync "
                                   f"({p.n_steps} vs {r.n_steps} samples)")
@@ -135,7 +173,7 @@ def _label_codes(labels: Sequence[Mapping[str, Any]],
     return out
 
 
-def _assemble(passers: Sequence[Trajectory], partners: Sequence[Trajectory],
+def _assemble(passers: Sequence[Trajectory], partners: Sequence[Trajectory] | None,
               labels: Sequence[Mapping[str, Any]], clip_ids: Sequence[int],
               fmap: FeatureMap | None, feature_options: Mapping[str, Any],
               tree_options: Mapping[str, Any]) -> PairedDatabase:
@@ -160,17 +198,22 @@ def _assemble(passers: Sequence[Trajectory], partners: Sequence[Trajectory],
     graphs = TransitionGraphs.build(tree)
     ends = np.cumsum(lengths)
     starts = ends - np.asarray(lengths)
-    meta = partners[0].meta
-    columns = tuple(meta.get("columns", [f"r{i}" for i in range(partners[0].n_dims)]))
+    if partners is None:                               # single-agent clips: no partner data
+        meta, columns, hand_columns, config_columns = {}, (), (), ()
+        partner = np.zeros((int(np.sum(lengths)), 0))
+    else:
+        meta = partners[0].meta
+        columns = tuple(meta.get("columns", [f"r{i}" for i in range(partners[0].n_dims)]))
+        hand_columns, config_columns = _partner_columns(meta, partners[0].n_dims, names[0])
+        partner = np.vstack([r.y for r in partners])
     return PairedDatabase(
         tree=tree, graphs=graphs, features=fmap, states=states,
-        observed=np.vstack([p.y for p in passers]), partner=np.vstack([r.y for r in partners]),
+        observed=np.vstack([p.y for p in passers]), partner=partner,
         progress=np.concatenate([passer_progress(p) for p in passers]),
         activity=window_activity(stacked, m, fmap.frame_width), labels=_label_codes(labels, lengths),
         clip_start=np.repeat(starts, lengths), clip_end=np.repeat(ends - 1, lengths),
         partner_columns=columns,
-        hand_columns=tuple(int(c) for c in meta.get("hand_position_columns", [0, 1, 2])),
-        config_columns=tuple(int(c) for c in meta.get("hand_config_columns", [])),
+        hand_columns=hand_columns, config_columns=config_columns,
         hand_marker=int(passers[0].meta.get("hand_marker", 0)), dt=dt,
         clip_ids=tuple(int(c) for c in clip_ids))
 
@@ -229,6 +272,50 @@ def build_paired(source: Sequence[HandoverRecording] | MotionStore, *,
                       "relative": relative, "relative_weight": relative_weight,
                       "velocity_weight": velocity_weight},
                      tree_options)
+
+
+def build_single(clips: Sequence[Trajectory], labels: Sequence[str | Mapping[str, str]], *,
+                 label: str = "action", features: FeatureMap | None = None, window: int = 5,
+                 delta: int = 2, n_components: int | None = 16,
+                 velocity_weight: float | None = 5.0, **tree_options: Any) -> PairedDatabase:
+    """The database of labelled single-agent clips (no partner), for action classification.
+
+    The tree, graphs and features are those of :func:`build_paired` on the clips alone; the
+    partner block is empty (``partner`` has shape (N, 0)), so a :class:`Recognizer` on it
+    reports progress, labels and evidence but no partner pose. Rest (for the start gate) is
+    detected from the data (:func:`~motorbase.datasets.handover.passer_progress`).
+
+    Parameters
+    ----------
+    clips : sequence of Trajectory
+        Clips with one common uniform step and one number of columns M (any M >= 1, e.g. 2-D
+        handwriting or 3-D marker sets); ``meta["hand_marker"]`` as in :func:`build_paired`.
+    labels : sequence of str or of {key: str}
+        One class per clip (a string is the value of ``label``).
+    label : str, default ``"action"``
+        Label key of string labels.
+    features, window, delta, n_components, velocity_weight, **tree_options
+        As :func:`build_paired`.
+
+    Raises
+    ------
+    ParameterError
+        No clips, or not one label per clip.
+    TrajectoryError
+        Clips of different steps or widths.
+    """
+    clips = list(clips)
+    labels = list(labels)
+    if not clips or len(labels) != len(clips):
+        raise ParameterError(f"build_single needs one label per clip, got {len(clips)} clips "
+                             f"and {len(labels)} labels")
+    if not all(isinstance(c, Trajectory) for c in clips):
+        raise ParameterError("build_single takes Trajectory clips")
+    labs = [dict(lab) if isinstance(lab, Mapping) else {label: str(lab)} for lab in labels]
+    return _assemble(clips, None, labs, list(range(len(clips))), features,
+                     {"window": window, "delta": delta, "n_components": n_components,
+                      "relative": [], "relative_weight": 1.0,
+                      "velocity_weight": velocity_weight}, tree_options)
 
 
 def subset_paired(db: PairedDatabase, clips: Sequence[int], **tree_options: Any) -> PairedDatabase:

@@ -235,7 +235,7 @@ class Recognizer:
         self._indptr = np.r_[0, np.cumsum(np.bincount(rows, minlength=p.shape[0]))]
         self._indices, self._logp = p.indices[keep], np.log(p.data[keep])
         self._succ: dict[int, tuple[list[int], list[float]]] = {}
-        self._hand = np.arange(3 * db.hand_marker, 3 * db.hand_marker + 3)
+        self._hand = db.observed_hand
         self._act_last = db.features.n_markers_dims * (db.features.window - 1)
         self._hand_cols = np.asarray(db.hand_columns, np.int64)
         self._config_cols = np.asarray(db.config_columns, np.int64)
@@ -370,7 +370,7 @@ class Recognizer:
         rep = int(m.rep_row[beam[0]])
         rows = np.minimum(rep + self._cont_steps, db.clip_end[rep])
         if self._started:
-            pose = out[:d_r] + out[m.slope].reshape(d_r, 3) @ x
+            pose = out[:d_r] + out[m.slope].reshape(d_r, self._hand.size) @ x
             cont = db.partner[rows] + (pose - db.partner[rep])
         else:
             pose = self.rest_pose
