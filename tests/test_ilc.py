@@ -65,8 +65,9 @@ class TrackingPlant:
 def test_q_identity_error_goes_to_zero():
     plant = TrackingPlant()
     ilc = ILC.for_plant(plant, gain=plant.dmp.beta)
-    history = ilc.learn(plant, 50)
-    assert history.report.converges
+    with pytest.warns(ILCConvergenceWarning, match="in the limit"):     # ||T||_2 = 1.3
+        history = ilc.learn(plant, 50)
+    assert history.report.converges and not history.report.monotone
     assert history.rms[-1] <= 1e-6 * history.rms[0]
     assert np.all(np.diff(history.rms) <= 0)
 
@@ -178,10 +179,13 @@ def test_orientation_error_learned_for_a_quaternion_dmp():
     source = OrientationError(lambda x: desired[np.abs(grid[None] - np.asarray(x)[:, None]).argmin(1)])
     plant = KinematicPlant(qdmp, source, mode="velocity+acceleration")
     ilc = ILC.for_plant(plant, gain=qdmp.beta_z if qdmp.beta_z else qdmp.alpha_z / 4)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", ILCConvergenceWarning)
+    # the rotating loop is not shift invariant (KinematicPlant.time_invariant is False): the
+    # Toeplitz P says ||T||_2 = 1.2 where a full finite-difference P gives 7.5, and the
+    # measured errors are 45 % (of the first) away from its predictions -- learn says so
+    with pytest.warns(ILCConvergenceWarning, match="does not describe this plant"):
         history = ilc.learn(plant, 8, method="toeplitz", at=25)
     assert history.reduction > 0.9 and np.all(np.diff(history.rms) <= 0)
+    assert np.nanmax(history.model_mismatch) > 0.1
 
 
 @settings(max_examples=25, deadline=None)
@@ -199,3 +203,60 @@ def test_update_is_linear(a, b, q, cut):
         ilc.reset()
         outs.append(ilc.update(e).copy())
     assert np.allclose(outs[2], a * outs[0] + b * outs[1], atol=1e-10)
+
+
+# ------------------------------------------ transient growth, model mismatch (issue 11 item 8)
+def test_radius_below_one_with_a_large_lifted_norm_warns():
+    """rho(T) = 0.33 < 1 but ||T||_2 = 15.5: 0.1.0 learned without a word while the RMS error
+    grew from 0.0097 to 2.8e8 in 10 repetitions; now the check warns before the first one."""
+    plant = TrackingPlant(mode="velocity")
+    lifted = lifted_matrix(plant, method="full")
+    ilc = ILC.for_plant(plant, gain=200.0)
+    with pytest.warns(ILCConvergenceWarning, match="only guarantees convergence in the limit"):
+        history = ilc.learn(plant, 10, lifted=lifted)
+    report = history.report
+    assert report.converges and not report.monotone
+    assert report.spectral_radius < 0.5 and report.norm_bound > 10
+    assert history.rms[-1] > 1e6 * history.rms[0]        # the growth the warning is about
+    assert report.growth_bound(10) >= history.rms[-1] / history.rms[0]
+    assert "asymptotically only" in str(report)
+
+
+def test_contraction_does_not_warn_and_matches_the_model():
+    plant = TrackingPlant(mode="velocity")
+    lifted = lifted_matrix(plant, method="full")
+    ilc = ILC.for_plant(plant, gain=6.0, cutoff_hz=3.0)   # ||T||_2 = 0.72
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ILCConvergenceWarning)
+        history = ilc.learn(plant, 10, lifted=lifted)
+    assert history.report.monotone and history.report.norm_bound < 0.8
+    assert history.monotone and history.best_iteration == 9 and history.final_over_best == 1.0
+    assert np.nanmax(history.model_mismatch) < 1e-9       # linear plant: the model is exact
+
+
+class SwitchingPlant(TrackingPlant):
+    """The coupling acts 4x stronger in the second half of the movement (a contact closes)."""
+
+    time_invariant = False
+
+    def _errors(self, couplings):
+        c = np.array(couplings, dtype=float)
+        c[:, c.shape[1] // 2:] *= 4.0
+        return super()._errors(c)
+
+
+def test_a_toeplitz_model_of_a_switching_plant_is_reported():
+    """The check of a Toeplitz P says 'monotone'; the measured errors are compared with the
+    model's predictions and the 0.1.0 silence becomes a warning naming the mismatch."""
+    plant = SwitchingPlant(mode="velocity")
+    assert lifted_matrix(plant).method == "full"         # time_invariant False: exact lifting
+    toeplitz = lifted_matrix(plant, method="toeplitz", at=10)
+    ilc = ILC.for_plant(plant, gain=6.0, forgetting=0.7)
+    with pytest.warns(ILCConvergenceWarning, match="does not describe this plant"):
+        history = ilc.learn(plant, 6, lifted=toeplitz)
+    assert history.report.monotone and np.nanmax(history.model_mismatch) > 0.1
+    exact = ILC.for_plant(plant, gain=6.0, forgetting=0.7)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ILCConvergenceWarning)
+        history = exact.learn(plant, 6, lifted=lifted_matrix(plant, method="full"))
+    assert np.nanmax(history.model_mismatch) < 1e-9

@@ -9,7 +9,7 @@ mujoco = pytest.importorskip("mujoco", reason="the MuJoCo tests need the 'sim' e
                              "pip install 'motorbase[sim]'")
 
 from motorbase.coupling.errors_sources import ContactForceError  # noqa: E402
-from motorbase.coupling.ilc import ILC, lifted_matrix  # noqa: E402
+from motorbase.coupling.ilc import ILC, ILCConvergenceWarning, lifted_matrix  # noqa: E402
 from motorbase.coupling.plants import CoupledArmsPlant  # noqa: E402
 from motorbase.errors import ParameterError  # noqa: E402
 from motorbase.scenarios import ilc as scenario  # noqa: E402
@@ -93,10 +93,20 @@ def test_sliding_pad_keeps_a_smooth_contact():
 
 def test_scenario_wipe_force_error_reduced_90_percent_monotone():
     cfg = scenario.merge_config(scenario.DEFAULT_CONFIG, None)
-    rms = scenario.mujoco_wipe_task(cfg)["history"].rms
+    # issue 11 item 8: the scene switches contact, so its Toeplitz model (||T||_2 = 0.6,
+    # "monotone") is a model only; learn compares the measured errors with its predictions
+    # (25-35 % of the first error apart) and warns
+    with pytest.warns(ILCConvergenceWarning, match="does not describe this plant"):
+        res = scenario.mujoco_wipe_task(cfg)
+    hist = res["history"]
+    rms = hist.rms
     assert rms.size == cfg["mujoco"]["iterations"] <= 10
     assert 1.0 - rms[-1] / rms[0] >= 0.90
     assert np.all(np.diff(rms) <= 0.0)
+    assert res["time_invariant"] is False and hist.report.method == "toeplitz"
+    metrics = scenario._learning_metrics("w", hist, res["time_invariant"])
+    assert metrics["w_check_monotone"] and metrics["w_model_mismatch_max"] > 0.1
+    assert metrics["w_best_iteration"] == rms.size - 1 and metrics["w_final_over_best"] == 1.0
 
 
 def test_bad_scene_input():

@@ -19,8 +19,15 @@ built numerically from impulse responses of the simulated loop by :func:`lifted_
 
     C_{j+1} = T C_j + Q E L S r,      T = Q E (I - L S P)
 
-(S the lead shift, E the tail hold). ``C_j`` converges iff ``rho(T) < 1``; ``||e_j||_2`` is
-guaranteed to decrease monotonically if ``||T||_2 < 1``; the fixed point is
+(S the lead shift, E the tail hold). ``C_j`` converges iff ``rho(T) < 1``, but that is
+asymptotic only: T is highly non-normal (lower triangular with a long tail of Markov
+parameters), so ``||T^j||_2`` may first grow by orders of magnitude (Bristow et al. 2006, Sec.
+"Transient growth"; e.g. ``rho = 0.33`` with ``||T||_2 = 15``: RMS 0.01 -> 3e8 in 10
+repetitions). The coupling error is guaranteed to decrease monotonically only if
+``||T||_2 < 1``, so :meth:`ILC.learn` warns (:class:`ILCConvergenceWarning`) when the check
+gives ``||T||_2 >= 1``, and again when the measured RMS error grows while the check predicted
+monotone convergence (the lifted model does not describe the plant: a time-varying or
+nonlinear loop, e.g. contact switching, lifted with the Toeplitz method); the fixed point is
 ``C_inf = (I - T)^-1 Q E L S r``, ``e_inf = r - P C_inf`` (zero beyond the first ``lead``
 samples when Q = I). With Q diagonal and P causal, T is block lower triangular and its
 eigenvalues are exactly those of its m x m diagonal blocks ``q (I - L p_1(i))``.
@@ -37,6 +44,7 @@ from numpy.typing import ArrayLike
 from scipy.signal import butter, filtfilt
 
 from ..errors import ParameterError
+from ._history import MODEL_MISMATCH_TOL, ILCHistory
 from .lifted import (ConvergenceReport, LiftedSystem, _spectral_radius, _two_norm, _unvec, _vec,
                      lifted_matrix)
 
@@ -47,7 +55,9 @@ ON_DIVERGENCE = ("warn", "raise", "ignore")
 
 
 class ILCConvergenceWarning(UserWarning):
-    """The lifted check says the chosen gains do not converge (or not monotonically)."""
+    """The lifted check says the chosen gains do not converge, or not monotonically
+    (``||T||_2 >= 1``), or the measured error grew although the check predicted monotone
+    convergence."""
 
 
 @dataclass
@@ -90,25 +100,6 @@ class LearningPlant(Protocol):
     def run(self, coupling: np.ndarray) -> Repetition:
         """Execute once with ``coupling`` and return the error on the grid."""
         ...
-
-
-@dataclass
-class ILCHistory:
-    """Per-repetition record of :meth:`ILC.learn` (NaN rows for stopped repetitions)."""
-
-    rms: np.ndarray
-    rms_channels: np.ndarray
-    max_abs: np.ndarray
-    completed: np.ndarray
-    reasons: list[str]
-    errors: list[np.ndarray]
-    report: ConvergenceReport | None = None
-
-    @property
-    def reduction(self) -> float:
-        """``1 - rms_last / rms_first`` over completed repetitions."""
-        good = self.rms[self.completed]
-        return float(1.0 - good[-1] / good[0]) if good.size and good[0] > 0 else float("nan")
 
 
 class ILC:
@@ -381,13 +372,22 @@ class ILC:
         return _unvec(c_inf, shape), _unvec(r - lifted.P @ c_inf, shape)
 
     # ------------------------------------------------------------- learning
-    def _verdict(self, report: ConvergenceReport) -> None:
-        if report.converges or self.on_divergence == "ignore":
+    def _verdict(self, report: ConvergenceReport, n_iterations: int | None = None) -> None:
+        """Raise / warn (``on_divergence``) for ``rho >= 1``; warn for ``||T||_2 >= 1``."""
+        if self.on_divergence == "ignore" or report.monotone:
             return
-        message = (f"{report}. The chosen gains cannot converge: lower the gain (or add "
-                   "forgetting / a lower Q cut-off) before learning")
-        if self.on_divergence == "raise":
-            raise ParameterError(message)
+        if not report.converges:
+            message = (f"{report}. The chosen gains cannot converge: lower the gain (or add "
+                       "forgetting / a lower Q cut-off) before learning")
+            if self.on_divergence == "raise":
+                raise ParameterError(message)
+        else:
+            n = 10 if n_iterations is None else int(n_iterations)
+            message = (f"{report}. rho < 1 only guarantees convergence in the limit; with "
+                       f"||T||_2 = {report.norm_bound:.3g} >= 1 the coupling error can grow by "
+                       f"up to ||T||_2^j (up to {report.growth_bound(n):.3g}x in {n} "
+                       "repetitions) before it decays. For monotone convergence lower the gain "
+                       "or add forgetting / a lower Q cut-off until ||T||_2 < 1")
         warnings.warn(message, ILCConvergenceWarning, stacklevel=3)
 
     def learn(self, plant: Any, n_iterations: int = 10, check: bool = True,
@@ -402,6 +402,12 @@ class ILC:
         complete (a sensor returned NaN) is recorded and the coupling is left unchanged. After
         the call, ``coupling_`` is the coupling of the last executed repetition.
 
+        With the check, every measured error is compared with the lifted model's prediction
+        (``ILCHistory.model_mismatch``); if the mismatch exceeds ``MODEL_MISMATCH_TOL`` (10 %
+        of the first error) the verdict was about a model that does not describe the plant,
+        and an :class:`ILCConvergenceWarning` says so with the best repetition and how the
+        last compares with it.
+
         Returns
         -------
         ILCHistory
@@ -410,14 +416,18 @@ class ILC:
         if check:
             report = (self.check(lifted) if lifted is not None
                       else self.check(plant, coupling=self.coupling_, **lift_kwargs))
-            self._verdict(report)
+            self._verdict(report, int(n_iterations))
         m = self.n_channels
         rms, rms_ch, peak = [], [], []
-        completed, reasons, errors = [], [], []
+        completed, reasons, errors, mismatch = [], [], [], []
+        model = self.lifted_ if report is not None else None
         for j in range(int(n_iterations)):
+            predicted = None if model is None else model.predict(self.coupling_)
             rep = plant.run(self.coupling_.copy())
             e = np.asarray(rep.error, dtype=float)
             ok = rep.completed and np.all(np.isfinite(e))
+            if predicted is not None:
+                mismatch.append(float(np.linalg.norm(e - predicted)) if ok else np.nan)
             completed.append(bool(ok))
             reasons.append("" if ok else (rep.reason or "non-finite error"))
             if not ok:
@@ -432,5 +442,21 @@ class ILC:
             if rms[-1] <= self.tol or j == int(n_iterations) - 1:
                 break
             self.update(e)
-        return ILCHistory(np.array(rms), np.array(rms_ch), np.array(peak), np.array(completed),
-                          reasons, errors, report)
+        first = next((np.linalg.norm(err) for err, ok in zip(errors, completed) if ok), np.nan) \
+            if keep_errors else (rms[0] * np.sqrt(self.phase_grid.size * m) if rms else np.nan)
+        history = ILCHistory(np.array(rms), np.array(rms_ch), np.array(peak),
+                             np.array(completed), reasons, errors, report,
+                             np.array(mismatch) / first if model is not None and first > 0
+                             else None)
+        worst = (np.nanmax(history.model_mismatch) if history.model_mismatch is not None
+                 and np.isfinite(history.model_mismatch).any() else 0.0)
+        if worst > MODEL_MISMATCH_TOL and self.on_divergence != "ignore":
+            warnings.warn(
+                f"{report}; but the measured errors differ from the lifted model's prediction "
+                f"by up to {100 * worst:.3g} % of the first error (best repetition "
+                f"{history.best_iteration}, the last is {history.final_over_best:.3g}x the best): "
+                f"P (by {report.method!r}) does not describe this plant (time-varying or "
+                "nonlinear, e.g. contact switching), so the verdict above is about the model. "
+                "Lift it with method='full' at the operating point, or lower the gain",
+                ILCConvergenceWarning, stacklevel=2)
+        return history

@@ -55,6 +55,11 @@ class LiftedSystem:
         """Grid length M."""
         return self.e0.shape[0]
 
+    def predict(self, coupling: ArrayLike) -> np.ndarray:
+        """Error (M, m) the linear model predicts for ``coupling`` (M, m): ``e0 - P (C - C0)``."""
+        c = np.asarray(coupling, dtype=float)
+        return _unvec(_vec(self.e0) - self.P @ _vec(c - self.coupling0), self.e0.shape)
+
     @property
     def r(self) -> np.ndarray:
         """Error without coupling of the linear model, ``e0 + P C0``, shape (M, m)."""
@@ -94,16 +99,26 @@ class ConvergenceReport:
         """``||T||_2 < 1`` (monotone decrease of the coupling error is guaranteed)."""
         return self.norm_bound < 1.0
 
+    def growth_bound(self, n_iterations: int) -> float:
+        """Bound ``max(1, ||T||_2)^n`` on how much the coupling error can grow in ``n`` repetitions.
+
+        ``rho(T) < 1`` only says ``T^j -> 0`` as ``j -> infinity``; for the highly non-normal
+        T of ILC, ``||T^j||_2`` can first grow by orders of magnitude (Bristow, Tharayil &
+        Alleyne 2006, Sec. "Transient growth"; Longman 2000). ``||T^j||_2 <= ||T||_2^j``.
+        """
+        return float(max(1.0, self.norm_bound) ** int(n_iterations))
+
     def __str__(self) -> str:
         verdict = ("converges monotonically" if self.monotone else
-                   "converges (not guaranteed monotone)" if self.converges else "DIVERGES")
+                   "converges asymptotically only (rho < 1 <= ||T||_2: the error may grow "
+                   "before it decays)" if self.converges else "DIVERGES")
         rel = "<=" if self.radius_is_bound else "="
         text = (f"lifted ILC check ({self.method}, M={self.n_samples}, m={self.n_channels}): "
                 f"rho(Q(I-LSP)) {rel} {self.spectral_radius:.6g}, ||Q(I-LSP)||_2 = "
                 f"{self.norm_bound:.6g} -> {verdict}")
         if self.gain_interval is not None:
             text += (f"; scalar gains in ({self.gain_interval[0]:.4g}, "
-                     f"{self.gain_interval[1]:.4g}) give rho < 1")
+                     f"{self.gain_interval[1]:.4g}) give rho < 1 (asymptotic convergence)")
         return text
 
 

@@ -15,7 +15,10 @@ MuJoCo (:mod:`motorbase.sim.mujoco_arms`):
     to follow the detour at the demonstrated distance.
 
 Metrics (units in the names): per-iteration RMS errors, reduction, monotonicity, the lifted
-check of each learning run, replay ratios (RMS over the learned residual), a deliberately
+check of each learning run (method, ``rho``, ``||T||_2`` and whether that promises monotone
+convergence; whether the loop is shift invariant; the best repetition, the last over the best,
+and how far the measured errors were from the lifted model's predictions:
+``*_check_*``, ``*_best_iteration``, ``*_final_over_best``, ``*_model_mismatch_max``), replay ratios (RMS over the learned residual), a deliberately
 too-large gain (``unstable_gain``) and whether the check flagged it before running, leader
 exactness, and wall times (``time_s_*``) of every part.
 """
@@ -91,6 +94,31 @@ def _learn(ilc: ILC, plant: Any, n: int, **kwargs: Any) -> tuple[Any, float]:
 
 def _monotone(rms: np.ndarray) -> bool:
     return bool(np.all(np.diff(rms[1:]) <= 1e-12 * rms[0]))
+
+
+def _learning_metrics(prefix: str, history: Any, time_invariant: bool | None = None
+                      ) -> dict[str, Any]:
+    """What the lifted check claimed and what the repetitions did (``prefix_...``).
+
+    ``check_monotone``: ``||T||_2 < 1`` of the lifted model; ``monotone``: the measured RMS
+    never grew; ``best_iteration`` / ``final_over_best``: where the error was smallest and how
+    the last repetition compares; ``model_mismatch_max``: the largest distance of a measured
+    error from the model's prediction, relative to the first error (``ILCHistory``).
+    """
+    report = history.report
+    mismatch = history.model_mismatch
+    out = {f"{prefix}_check_method": report.method,
+           f"{prefix}_check_spectral_radius": report.spectral_radius,
+           f"{prefix}_check_norm_bound": report.norm_bound,
+           f"{prefix}_check_monotone": report.monotone,
+           f"{prefix}_monotone": history.monotone,
+           f"{prefix}_best_iteration": history.best_iteration,
+           f"{prefix}_final_over_best": history.final_over_best,
+           f"{prefix}_model_mismatch_max": (float(np.nanmax(mismatch)) if mismatch is not None
+                                            else float("nan"))}
+    if time_invariant is not None:
+        out[f"{prefix}_time_invariant"] = bool(time_invariant)
+    return out
 
 
 # ----------------------------------------------------------------- (a), (c), (d)
@@ -230,7 +258,8 @@ def mujoco_wipe_task(cfg: dict[str, Any]) -> dict[str, Any]:
     hist = ilc.learn(plant, mc["iterations"], lifted=lifted)
     replay = plant.run(ilc.coupling_, feedback=False)
     return {"history": hist, "gain": gain, "time": time.perf_counter() - start,
-            "replay": replay, "first": plant.run(np.zeros_like(ilc.coupling_))}
+            "replay": replay, "first": plant.run(np.zeros_like(ilc.coupling_)),
+            "time_invariant": plant.time_invariant}
 
 
 def mujoco_box_task(cfg: dict[str, Any]) -> dict[str, Any]:
@@ -254,7 +283,8 @@ def mujoco_box_task(cfg: dict[str, Any]) -> dict[str, Any]:
                         forgetting=mc["forgetting"])
     hist = ilc.learn(plant, mc["iterations"], lifted=lifted)
     return {"history": hist, "gain": gain, "time": time.perf_counter() - start,
-            "env": env, "plant": plant, "coupling": ilc.coupling_.copy()}
+            "env": env, "plant": plant, "coupling": ilc.coupling_.copy(),
+            "time_invariant": plant.time_invariant}
 
 
 def mujoco_tasks(cfg: dict[str, Any], out_dir: Path) -> dict[str, Any]:
@@ -264,7 +294,7 @@ def mujoco_tasks(cfg: dict[str, Any], out_dir: Path) -> dict[str, Any]:
     mj = import_mujoco()
     out: dict[str, Any] = {"version": mj.__version__, "wipe": mujoco_wipe_task(cfg)}
     box = mujoco_box_task(cfg)
-    out["box"] = {k: box[k] for k in ("history", "gain", "time")}
+    out["box"] = {k: box[k] for k in ("history", "gain", "time", "time_invariant")}
     if cfg["mujoco"]["render"]:
         out["frames"] = _render(box["env"], box["plant"], box["coupling"])
     return out
@@ -384,8 +414,6 @@ def _metrics(parts: dict[str, Any], times: dict[str, float]) -> dict[str, Any]:
     m: dict[str, Any] = {
         "wipe_force_rms_n": h.rms, "wipe_force_reduction_pct": 100 * h.reduction,
         "wipe_monotone_after_first": _monotone(h.rms), "wipe_learned_residual_n": w["residual"],
-        "wipe_check_spectral_radius": h.report.spectral_radius,
-        "wipe_check_norm_bound": h.report.norm_bound,
         "replay_no_sensor_rms_n": _rms(w["no_sensor"].error),
         "replay_no_sensor_ratio": _rms(w["no_sensor"].error) / w["residual"],
         "tau_scale_rms_ratio": {str(k): _rms(r.error) / w["residual"] for k, (r, _) in w["scaled"].items()},
@@ -403,6 +431,7 @@ def _metrics(parts: dict[str, Any], times: dict[str, float]) -> dict[str, Any]:
         "obstacle_rel_rms_mm_final": 1e3 * float(o["history"].rms[-1]),
         "obstacle_leader_clearance_m": o["clearance"],
     }
+    m.update(_learning_metrics("wipe", h, w["plant"].time_invariant))
     m.update({f"time_s_{k}": v for k, v in times.items()})
     wt = w["times"]
     m["time_s_wipe_learning"] = wt["lift"] + wt["learn"]        # (a): lifted check + repetitions
@@ -415,6 +444,7 @@ def _metrics(parts: dict[str, Any], times: dict[str, float]) -> dict[str, Any]:
             m[f"mujoco_{task}_rms_{unit}"] = hist.rms * scale
             m[f"mujoco_{task}_reduction_pct"] = 100 * hist.reduction
             m[f"mujoco_{task}_time_s"] = mj[task]["time"]
+            m.update(_learning_metrics(f"mujoco_{task}", hist, mj[task]["time_invariant"]))
         m["mujoco_wipe_no_sensor_ratio"] = (_rms(mj["wipe"]["replay"].error)
                                             / float(mj["wipe"]["history"].rms[-1]))
         m["mujoco_rendered_frames"] = len(mj.get("frames", []))
@@ -458,7 +488,9 @@ def run(config: dict[str, Any] | None, out_dir: Path,
     if enabled:
         start = time.perf_counter()
         try:
-            parts["mujoco"] = mujoco_tasks(cfg, out_dir)
+            with warnings.catch_warnings():     # what they would say is in the metrics
+                warnings.simplefilter("ignore", ILCConvergenceWarning)
+                parts["mujoco"] = mujoco_tasks(cfg, out_dir)
             times["mujoco"] = time.perf_counter() - start
         except MissingExtraError:
             if enabled is True:

@@ -197,7 +197,12 @@ class MujocoArms:
     n_arms = 2
     n_dims = 3
     physics_dt = 1e-3
-    time_invariant = True   # lifted matrices by the Toeplitz method (one impulse per channel)
+    #: Whether a learning loop on this scene may be lifted by the Toeplitz method (one impulse
+    #: per channel). False for ``"wipe"``: the pad touches and leaves the table (contact
+    #: switching), so the impulse response depends on when the impulse comes; 0.1.0 said True.
+    #: ``"box"`` / ``"free"``: True as an approximation (the arms' dynamics vary with their
+    #: posture); ``ILC.learn`` measures how far the lifted model is off (``model_mismatch``).
+    time_invariant = True
 
     def __init__(self, scene: str = "wipe", table_height: float = 0.3,
                  table_stiffness: float = 5000.0, box_stiffness: float = 2000.0,
@@ -210,6 +215,7 @@ class MujocoArms:
         self.dt, self.substeps = float(dt), int(round(steps))
         mj = import_mujoco()
         self.mj, self.scene = mj, scene
+        self.time_invariant = scene != "wipe"
         self.model = mj.MjModel.from_xml_string(scene_xml(scene, table_height, table_stiffness,
                                                           box_stiffness,
                                                           friction_cone=friction_cone))
