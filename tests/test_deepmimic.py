@@ -1,0 +1,148 @@
+"""DeepMimic clips from pybullet's wheel: every clip loads, facts checked against the raw JSON."""
+
+from __future__ import annotations
+
+import builtins
+import json
+
+import numpy as np
+import pytest
+
+from motorbase.core.quaternion import rotation_angle
+from motorbase.datasets import deepmimic
+from motorbase.errors import DatasetError, MissingExtraError
+
+pytest.importorskip("pybullet_data", reason="pybullet (extra motorbase[data]) ships the "
+                                            "DeepMimic clips; not installed")
+
+HUMANOID = ["humanoid3d_" + n for n in (
+    "backflip", "cartwheel", "crawl", "dance_a", "dance_b", "getup_facedown", "getup_faceup",
+    "jump", "kick", "punch", "roll", "run", "spin", "spinkick", "walk")]
+WALKER = ["walker/0walk_forward", "walker/turn_left0", "walker/turn_left1",
+          "walker/turn_right0", "walker/turn_right1"]
+
+
+def _raw(name):
+    return json.loads((deepmimic.motions_dir() / f"{name}.txt").read_text())
+
+
+def test_the_21_shipped_clips_are_listed():
+    names = deepmimic.clip_names()
+    assert names == sorted(HUMANOID + WALKER + ["laikago_walk"])
+    assert deepmimic.clip_names("laikago") == ["laikago_walk"]
+    assert len(deepmimic.clip_names("humanoid3d")) == 20
+    assert list(deepmimic.load_all()) == deepmimic.clip_names("humanoid3d")
+
+
+@pytest.mark.parametrize("name", HUMANOID + WALKER + ["laikago_walk"])
+def test_every_clip_matches_its_raw_json(name):
+    raw = _raw(name)
+    frames = np.array(raw["Frames"], dtype=float)
+    clip = deepmimic.load_clip(name)
+    meta = clip.meta
+    assert clip.n_steps == len(raw["Frames"])
+    assert meta["loop"] == (raw["Loop"] == "wrap") and meta["loop_mode"] == raw["Loop"]
+    # time from the frame durations (the last frame's duration is not a step)
+    np.testing.assert_allclose(np.diff(clip.t), frames[:-1, 0], rtol=0, atol=1e-12)
+    assert clip.t[0] == 0.0 and clip.duration == pytest.approx(frames[:-1, 0].sum())
+    # root position in metres is the file's, untouched
+    np.testing.assert_array_equal(deepmimic.joint_values(clip, "root_position"), frames[:, 1:4])
+    n_quat = 0
+    for joint, (start, stop, kind) in meta["joints"].items():
+        values = clip.y[:, start:stop]
+        stored = frames[:, 1 + start:1 + stop]
+        if kind == "hinge":
+            np.testing.assert_array_equal(values, stored)          # rad, as stored
+        elif kind == "quaternion":
+            n_quat += 1
+            np.testing.assert_allclose(np.linalg.norm(values, axis=1), 1.0, atol=1e-12)
+            # hemisphere-continuous, and the same rotation as the stored (normalised) one
+            assert np.all(np.sum(values[1:] * values[:-1], axis=1) >= 0.0)
+            unit = stored / np.linalg.norm(stored, axis=1, keepdims=True)
+            assert np.max(rotation_angle(values, unit)) < 1e-6
+            assert np.all(np.abs(np.abs(np.sum(values * unit, axis=1)) - 1.0) < 1e-9)
+            np.testing.assert_allclose(values[0], unit[0])            # first sign kept
+    if meta["skeleton"] == "humanoid3d":
+        assert frames.shape[1] == 44 and clip.n_dims == 43 and n_quat == 9
+        assert meta["up_axis"] == "y"
+        assert 0.05 < np.min(clip.y[:, 1]) and np.max(clip.y[:, 1]) < 1.6   # pelvis height, m
+    else:
+        assert frames.shape[1] == 20 and clip.n_dims == 19 and n_quat == 1
+    assert len(meta["columns"]) == clip.n_dims
+    json.dumps(meta)                                                   # JSON metadata
+
+
+def test_known_facts_of_walk_run_and_getup():
+    walk, run = deepmimic.load_clip("humanoid3d_walk"), deepmimic.load_clip("humanoid3d_run")
+    assert walk.n_steps == 39 and walk.duration == pytest.approx(38 * 0.033332)
+    assert run.n_steps == 25 and run.duration == pytest.approx(24 * 0.033332)
+    assert walk.meta["loop"] and run.meta["loop"]
+    getup = deepmimic.load_clip("humanoid3d_getup_facedown")
+    assert not getup.meta["loop"] and getup.n_steps == 183
+    assert getup.y[0, 1] < 0.15 < 0.8 < getup.y[-1, 1]          # lying -> standing (m)
+    # one walk cycle covers 1.24 m forward (x), a run cycle 2.85 m in 0.8 s
+    assert walk.y[-1, 0] - walk.y[0, 0] == pytest.approx(1.2386, abs=1e-3)
+    assert (run.y[-1, 0] - run.y[0, 0]) / run.duration == pytest.approx(3.56, abs=0.01)
+    # variable frame timing in humanoid3d_roll: no uniform dt
+    assert deepmimic.load_clip("humanoid3d_roll").dt is None
+    # kick's right hip is stored 0.42 off unit norm: normalised, deviation recorded
+    kick = deepmimic.load_clip("humanoid3d_kick")
+    assert kick.meta["max_quaternion_norm_deviation"] == pytest.approx(0.417, abs=1e-3)
+
+
+def _write(tmp_path, data, name="clip.txt"):
+    path = tmp_path / name
+    path.write_text(data if isinstance(data, str) else json.dumps(data))
+    return path
+
+
+def test_load_file_roundtrip_of_a_copied_clip(tmp_path):
+    raw = _raw("humanoid3d_run")
+    clip = deepmimic.load_file(_write(tmp_path, raw), name="copy")
+    assert clip.meta["name"] == "copy"
+    np.testing.assert_array_equal(clip.y, deepmimic.load_clip("humanoid3d_run").y)
+
+
+@pytest.mark.parametrize("mutate, match", [
+    (lambda d: "not json {", "JSON does not parse"),
+    (lambda d: [1, 2, 3], "JSON object with a \"Frames\""),
+    (lambda d: {**d, "Loop": "bounce"}, "Loop"),
+    (lambda d: {**d, "Frames": d["Frames"][:1]}, "at least 2 frames"),
+    (lambda d: {**d, "Frames": [f[:30] for f in d["Frames"]]}, "frame 0 has 30 numbers"),
+    (lambda d: {**d, "Frames": d["Frames"][:3] + [d["Frames"][3][:-1]]}, "frame 3 has 43"),
+    (lambda d: {**d, "Frames": [[0.0] + f[1:] for f in d["Frames"]]}, "frame 0 has duration"),
+    (lambda d: {**d, "Frames": [f[:4] + [0.0] * 4 + f[8:] for f in d["Frames"]]},
+     "root quaternion .* norm 0"),
+    (lambda d: {**d, "Frames": [f[:5] + ["x"] + f[6:] for f in d["Frames"]]}, "numbers only"),
+])
+def test_bad_files_raise_dataset_error(tmp_path, mutate, match):
+    raw = _raw("humanoid3d_walk")
+    with pytest.raises(DatasetError, match=match):
+        deepmimic.load_file(_write(tmp_path, mutate(raw)))
+
+
+def test_non_finite_values_and_unknown_names(tmp_path):
+    text = (deepmimic.motions_dir() / "humanoid3d_walk.txt").read_text()
+    raw = json.loads(text)
+    raw["Frames"][2][7] = float("nan")
+    with pytest.raises(DatasetError, match="frame 2, value 7 is not finite"):
+        deepmimic.load_file(_write(tmp_path, json.dumps(raw)))
+    with pytest.raises(DatasetError, match="Did you mean humanoid3d_walk"):
+        deepmimic.load_clip("humanoid3d_wlak")
+    with pytest.raises(DatasetError, match="joints are root_position, root"):
+        deepmimic.joint_columns(deepmimic.load_clip("laikago_walk"), "left_knee")
+    with pytest.raises(DatasetError, match="unknown skeleton"):
+        deepmimic.clip_names("biped")
+
+
+def test_missing_pybullet_raises_missing_extra(monkeypatch):
+    real_import = builtins.__import__
+
+    def fake_import(name, *args, **kwargs):
+        if name == "pybullet_data":
+            raise ImportError("no pybullet")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", fake_import)
+    with pytest.raises(MissingExtraError, match=r"motorbase\[data\]"):
+        deepmimic.motions_dir()
