@@ -56,19 +56,20 @@ from __future__ import annotations
 
 import difflib
 import json
+from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..core.quaternion import as_unit_quaternions, make_continuous
+from ..core.quaternion import as_unit_quaternions, canonicalize, make_continuous, rotvec_from_quat
 from ..core.trajectory import Trajectory
 from ..errors import DatasetError, MissingExtraError
 
 __all__ = ["SKELETONS", "HUMANOID_JOINTS", "LAIKAGO_JOINTS", "NORM_TOLERANCE", "SOURCE",
            "motions_dir", "clip_names", "load_clip", "load_file", "load_all", "joint_columns",
-           "joint_values"]
+           "joint_values", "repeat_cycle", "joint_vector"]
 
 SOURCE = ("DeepMimic reference motions (Peng et al. 2018) shipped in pybullet's "
           "pybullet_data/data/motions")
@@ -299,3 +300,106 @@ def joint_columns(clip: Trajectory, joint: str) -> slice:
 def joint_values(clip: Trajectory, joint: str) -> np.ndarray:
     """``clip.y[:, joint_columns(clip, joint)]``: (T, 3) m, (T, 4) quaternions or (T, 1) rad."""
     return clip.y[:, joint_columns(clip, joint)]
+
+
+def repeat_cycle(clip: Trajectory, n_cycles: int, remove_drift: bool = True) -> Trajectory:
+    """A cyclic (``"Loop": "wrap"``) clip played ``n_cycles`` times, as DeepMimic plays it.
+
+    Frames ``0 .. N-2`` are repeated (frame ``N-1`` is the next cycle's frame 0; the period is
+    ``T = t[N-1]``); cycle ``k`` is shifted by ``k (p_{N-1} - p_0)`` in the horizontal root
+    position (DeepMimic's cycle offset, Peng et al. 2018), and the final frame closes the last
+    cycle. With ``remove_drift`` the mean horizontal velocity ``v = (p_{N-1} - p_0) / T`` is
+    taken out, ``p(t) - v t``: the root position in a frame moving with the walker, periodic
+    but for the clip's own closure error. Quaternions stay hemisphere-continuous.
+
+    Parameters
+    ----------
+    clip : Trajectory
+        From :func:`load_clip` / :func:`load_file` with ``meta["loop"]`` true.
+    n_cycles : int
+        At least 1.
+    remove_drift : bool, default True
+
+    Returns
+    -------
+    Trajectory
+        ``n_cycles (N - 1) + 1`` samples, the clip's columns; ``meta`` adds ``n_cycles``,
+        ``period_s`` and ``drift_m_per_s`` (the removed horizontal velocity, m/s).
+    """
+    if not clip.meta.get("loop"):
+        raise DatasetError(f"clip {clip.meta.get('name')!r} is not cyclic (\"Loop\": "
+                           f"{clip.meta.get('loop_mode')!r}); only \"wrap\" clips repeat")
+    if isinstance(n_cycles, bool) or not isinstance(n_cycles, (int, np.integer)) or n_cycles < 1:
+        raise DatasetError(f"n_cycles must be an integer >= 1, got {n_cycles!r}")
+    n = clip.n_steps - 1
+    period = float(clip.t[-1] - clip.t[0])
+    index = np.append(np.tile(np.arange(n), n_cycles), n)
+    cycle = np.append(np.repeat(np.arange(n_cycles), n), n_cycles - 1)
+    t = np.append(np.tile(clip.t[:-1], n_cycles) + np.repeat(np.arange(n_cycles), n) * period,
+                  n_cycles * period)
+    y = clip.y[index].copy()
+    up = "xyz".index(clip.meta["up_axis"])
+    offset = clip.y[-1, :3] - clip.y[0, :3]
+    offset[up] = 0.0
+    y[:, :3] += cycle[:, None] * offset
+    drift = offset / period if remove_drift else np.zeros(3)
+    y[:, :3] -= t[:, None] * drift
+    for start, stop, kind in clip.meta["joints"].values():
+        if kind == "quaternion":
+            y[:, start:stop] = make_continuous(y[:, start:stop])
+    meta = {**clip.meta, "n_cycles": int(n_cycles), "period_s": period,
+            "drift_m_per_s": drift.tolist()}
+    return Trajectory(t, y, meta=meta)
+
+
+def joint_vector(clip: Trajectory, joints: Sequence[str], height: bool = True) -> Trajectory:
+    """Joints as one Euclidean vector: [root height (m)], rotation vectors (rad), hinges (rad).
+
+    A joint quaternion ``q`` (taken with ``w >= 0``) becomes its rotation vector
+    ``r = 2 log(q)`` (axis times angle, the exponential map of Grassia 1998, "Practical
+    parameterization of rotations using the exponential map", J. Graphics Tools 3(3)); it is
+    continuous while the joint turns less than pi from its parent's frame, as human joints do.
+    This is the representation a Euclidean motion database (tree, graphs, jerk-minimal joins)
+    can work in; ``quat_from_rotvec`` maps back.
+
+    Parameters
+    ----------
+    clip : Trajectory
+        From :func:`load_clip` / :func:`load_file`.
+    joints : sequence of str
+        Joint names of ``clip.meta["joints"]`` (quaternion or hinge joints).
+    height : bool, default True
+        Put the root height (the up-axis coordinate, m) first.
+
+    Returns
+    -------
+    Trajectory
+        Columns as ``meta["columns"]`` (``root_height``, ``right_hip_rx`` ...), ``meta`` with
+        ``name``, ``units``, ``loop`` and ``joints`` (``{name: [start, stop, kind]}``).
+    """
+    cols: list[np.ndarray] = []
+    names: list[str] = []
+    layout: dict[str, list[Any]] = {}
+    if height:
+        up = "xyz".index(clip.meta["up_axis"])
+        cols.append(clip.y[:, up:up + 1])
+        names.append("root_height")
+        layout["root_height"] = [0, 1, "position"]
+    for joint in joints:
+        values = joint_values(clip, joint)
+        start = len(names)
+        if values.shape[1] == 4:
+            cols.append(rotvec_from_quat(canonicalize(values)))
+            names += [f"{joint}_r{c}" for c in "xyz"]
+            layout[joint] = [start, start + 3, "rotvec"]
+        elif values.shape[1] == 1:
+            cols.append(values)
+            names.append(joint)
+            layout[joint] = [start, start + 1, "hinge"]
+        else:
+            raise DatasetError(f"joint {joint!r} is the root position; pass height=True for "
+                               "the root height, rotations and hinges as joints")
+    meta = {"name": clip.meta.get("name"), "units": "m (root_height), rad (rotation vectors, "
+            "hinges)", "loop": clip.meta.get("loop"), "columns": names, "joints": layout,
+            "source": clip.meta.get("source")}
+    return Trajectory(clip.t, np.column_stack(cols), meta=meta)

@@ -1,0 +1,341 @@
+"""Gait: periodic and transient DMPs and database transitions on DeepMimic's motion capture.
+
+Real motion no one here recorded: the DeepMimic reference clips pybullet ships (Peng et al.
+2018; :mod:`motorbase.datasets.deepmimic`, extra ``data``). Three parts:
+
+1. **Periodic** (Ijspeert et al. 2013 rhythmic DMP; Ude et al. 2014 orientation): each cyclic
+   clip of ``periodic.clips`` (walk, run) is played ``n_cycles`` times
+   (:func:`~motorbase.datasets.deepmimic.repeat_cycle`, root position with the mean forward
+   velocity removed) and every joint of ``periodic.joints`` gets a
+   :class:`~motorbase.PeriodicCartesianDMP` over ``[root position (m), joint quaternion]``
+   with period = the clip's cycle; the hinges (knees, elbows) one :class:`~motorbase.RhythmicDMP`.
+   ``n_basis`` is below the frames per cycle (walk 38, run 24), so the DMP compresses, it
+   does not interpolate. Metrics: reproduction error at the key frames, ``*_deg`` (rotation
+   angle between reproduced and recorded quaternions; hinge angle error) and ``*_m`` (root).
+2. **Transient** (:class:`~motorbase.TransientRhythmicDMP`, Ernesti et al. 2012): no shipped
+   clip starts from rest and settles into a gait (walk and run are single cycles, the
+   get-ups end standing but stop there), so the start-up is *constructed*, and said so: the
+   standing posture at the end of ``humanoid3d_getup_facedown`` blended into the repeated walk
+   with a minimum-jerk ramp ``s(t) = 10 u^3 - 15 u^4 + 6 u^5``, ``u = t / T_ramp``,
+   ``y(t) = y_rest + s(t) (y_walk(t) - y_rest)``, which starts at rest
+   (``y'(0) = y''(0) = 0``), in the Euclidean joint vector of
+   :func:`~motorbase.datasets.deepmimic.joint_vector` (pelvis height m, rotation vectors and
+   knee angles rad). Metrics: error during the ramp and on the steady cycles (deg, m).
+3. **Database** (Denisa & Ude 2015 search + jerk-minimal join): the 15 ``humanoid3d`` clips,
+   as lower-body joint vectors resampled to ``database.dt``, in a :class:`~motorbase.database.MotionStore`
+   with :func:`~motorbase.database.build_index`. For each ordered pair (a, b) of
+   ``database.transitions`` (``"all"``: 210), :func:`~motorbase.database.synthesize` makes a new
+   rest-to-rest movement from a's last frame to b's first frame. Each is answered or refused
+   (the error type is counted). The peak speed ratio of an answered one is
+   ``max_d max_t |v_d(t)| / vmax_d`` with ``vmax_d`` the demonstrations' peak speed in
+   dimension d (rad/s, m/s).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..core.quaternion import quat_from_rotvec, rotation_angle
+from ..core.trajectory import Trajectory
+from ..database import MotionStore, build_index, synthesize
+from ..datasets import deepmimic
+from ..errors import MotorbaseError, ParameterError
+from ..primitives import PeriodicCartesianDMP, RhythmicDMP, TransientRhythmicDMP
+from ._base import ProgressCallback, ScenarioResult, Target, merge_config
+
+__all__ = ["DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "HEADLINE", "TARGETS", "run",
+           "start_up_demo", "joint_angle_errors"]
+
+TITLE = "Gait: periodic / transient DMPs and new transitions on DeepMimic motion capture"
+HEADLINE = ["periodic_rms_deg_max", "transient_steady_rms_deg", "transitions_answered",
+            "transitions_refused", "peak_speed_ratio_max"]
+
+LOWER_BODY = ["right_hip", "right_knee", "right_ankle", "left_hip", "left_knee", "left_ankle"]
+QUATERNION_JOINTS = ["root", "chest", "neck", "right_hip", "right_ankle", "right_shoulder",
+                     "left_hip", "left_ankle", "left_shoulder"]
+HINGES = ["right_knee", "right_elbow", "left_knee", "left_elbow"]
+
+DEFAULT_CONFIG: dict[str, Any] = {
+    "periodic": {"clips": ["humanoid3d_walk", "humanoid3d_run"], "joints": QUATERNION_JOINTS,
+                 "hinges": HINGES, "n_cycles": 4, "n_basis": 20, "seam_frames": 2},
+    "transient": {"rest_clip": "humanoid3d_getup_facedown", "cycle_clip": "humanoid3d_walk",
+                  "joints": LOWER_BODY, "ramp_cycles": 1.0, "n_cycles": 5,
+                  "n_phase_basis": 25, "n_rings": 5},
+    "database": {"joints": LOWER_BODY, "dt": 1.0 / 30.0, "transitions": "all",
+                 "speed_factor": 1.5},
+}
+SMALL_CONFIG: dict[str, Any] = {
+    "periodic": {"joints": ["root", "right_hip", "right_ankle"], "n_cycles": 3},
+    "transient": {"n_cycles": 4},
+    "database": {"transitions": [["humanoid3d_walk", "humanoid3d_run"],
+                                 ["humanoid3d_run", "humanoid3d_walk"],
+                                 ["humanoid3d_getup_facedown", "humanoid3d_walk"],
+                                 ["humanoid3d_walk", "humanoid3d_dance_a"],
+                                 ["humanoid3d_crawl", "humanoid3d_getup_faceup"]]},
+}
+
+TARGETS = [
+    Target("periodic_rms_deg_max", "<=", 2.0, "issue 11",
+           "periodic Cartesian DMPs reproduce every walk / run joint orientation to 2 deg RMS"),
+    Target("periodic_root_rms_m_max", "<=", 0.005, "issue 11",
+           "root position (forward drift removed) reproduced to 5 mm RMS"),
+    Target("transient_ramp_rms_deg", "<=", 2.0, "issue 11",
+           "transient DMP follows the constructed start-up from rest to 2 deg RMS"),
+    Target("transient_steady_rms_deg", "<=", 2.0, "issue 11",
+           "transient DMP settles onto the walk cycle to 2 deg RMS"),
+    Target("transitions_unexplained", "==", 0, "issue 11",
+           "every transition query is answered or refused with a motorbase error"),
+    Target("peak_speed_ratio_max", "<=", 1.5, "issue 11",
+           "no new transition is faster than 1.5x the demonstrations' peak speed per joint"),
+]
+
+
+# ----------------------------------------------------------------------------- errors
+def joint_angle_errors(a: np.ndarray, b: np.ndarray, joints: dict[str, list[Any]]
+                       ) -> dict[str, np.ndarray]:
+    """Per-sample error of each joint of a joint vector (:func:`deepmimic.joint_vector`).
+
+    Rotation vectors: the rotation angle between ``exp(a/2)`` and ``exp(b/2)`` (deg);
+    hinges: ``|a - b|`` (deg); the root height ``|a - b|`` (m).
+    """
+    out = {}
+    for name, (start, stop, kind) in joints.items():
+        if kind == "rotvec":
+            out[name] = np.degrees(rotation_angle(quat_from_rotvec(a[:, start:stop]),
+                                                  quat_from_rotvec(b[:, start:stop])))
+        elif kind == "hinge":
+            out[name] = np.degrees(np.abs(a[:, start] - b[:, start]))
+        else:
+            out[name] = np.abs(a[:, start] - b[:, start])
+    return out
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+# --------------------------------------------------------------------------- periodic
+def _periodic_clip(name: str, cfg: dict[str, Any]) -> dict[str, Any]:
+    """Fit one PeriodicCartesianDMP per joint and one RhythmicDMP for the hinges."""
+    clip = deepmimic.load_clip(name)
+    demo = deepmimic.repeat_cycle(clip, cfg["n_cycles"])
+    period = demo.meta["period_s"]
+    root = deepmimic.joint_values(demo, "root_position")
+    joints: dict[str, Any] = {}
+    start = time.perf_counter()
+    for joint in cfg["joints"]:
+        pose = Trajectory(demo.t, np.column_stack([root, deepmimic.joint_values(demo, joint)]))
+        dmp = PeriodicCartesianDMP("rhythmic", {"n_basis": cfg["n_basis"]}).fit(pose,
+                                                                                period=period)
+        out = dmp.rollout(duration=demo.duration, dt=demo.dt)
+        n = min(out.n_steps, demo.n_steps)
+        deg = np.degrees(rotation_angle(out.y[:n, 3:], pose.y[:n, 3:]))
+        metres = np.linalg.norm(out.y[:n, :3] - root[:n], axis=1)
+        joints[joint] = {"deg": deg, "m": metres, "rollout": out, "demo": pose}
+    hinge_demo = Trajectory(demo.t, np.column_stack([deepmimic.joint_values(demo, h)
+                                                     for h in cfg["hinges"]]))
+    hinge_out = RhythmicDMP(n_basis=cfg["n_basis"]).fit(hinge_demo, period=period).rollout(
+        duration=demo.duration, dt=demo.dt)
+    n = min(hinge_out.n_steps, demo.n_steps)
+    hinge_deg = np.degrees(np.abs(hinge_out.y[:n] - hinge_demo.y[:n]))
+    fit_s = time.perf_counter() - start
+    frames = clip.n_steps - 1
+    phase = np.arange(demo.n_steps) % frames
+    off_seam = np.minimum(phase, frames - phase) > cfg["seam_frames"]
+    closure = {j: float(np.degrees(rotation_angle(deepmimic.joint_values(clip, j)[0],
+                                                  deepmimic.joint_values(clip, j)[-1])))
+               for j in cfg["joints"]}
+    return {"name": name, "period": period, "joints": joints, "hinges": hinge_deg,
+            "hinge_rollout": hinge_out, "hinge_demo": hinge_demo, "fit_s": fit_s,
+            "closure_deg": closure, "frames_per_cycle": frames, "off_seam": off_seam,
+            "speed": float(np.linalg.norm(demo.meta["drift_m_per_s"]))}
+
+
+def _periodic_metrics(fits: list[dict[str, Any]], cfg: dict[str, Any]) -> dict[str, Any]:
+    per_clip = {}
+    for f in fits:
+        short = f["name"].replace("humanoid3d_", "")
+        per_clip[short] = {
+            "period_s": f["period"], "frames_per_cycle": f["frames_per_cycle"],
+            "forward_speed_m_per_s": f["speed"],
+            "rms_deg": {j: _rms(v["deg"]) for j, v in f["joints"].items()},
+            "max_deg": {j: float(v["deg"].max()) for j, v in f["joints"].items()},
+            "off_seam_rms_deg": {j: _rms(v["deg"][f["off_seam"][:v["deg"].size]])
+                                 for j, v in f["joints"].items()},
+            "hinge_rms_deg": dict(zip(cfg["hinges"], np.sqrt(np.mean(f["hinges"] ** 2, 0)).tolist())),
+            "root_rms_m": max(_rms(v["m"]) for v in f["joints"].values()),
+            "loop_closure_deg": f["closure_deg"], "fit_time_s": f["fit_s"]}
+    rms = [v for c in per_clip.values() for v in (*c["rms_deg"].values(), *c["hinge_rms_deg"].values())]
+    off = [v for c in per_clip.values() for v in c["off_seam_rms_deg"].values()]
+    return {"periodic": per_clip, "periodic_rms_deg_max": float(max(rms)),
+            "periodic_off_seam_rms_deg_max": float(max(off)),
+            "periodic_rms_deg_mean": float(np.mean(rms)),
+            "periodic_max_deg": float(max(max(c["max_deg"].values()) for c in per_clip.values())),
+            "periodic_root_rms_m_max": float(max(c["root_rms_m"] for c in per_clip.values())),
+            "periodic_n_basis": cfg["n_basis"]}
+
+
+# -------------------------------------------------------------------------- transient
+def start_up_demo(rest: np.ndarray, cycle: Trajectory, ramp_s: float) -> Trajectory:
+    """``y(t) = rest + s(t) (cycle(t) - rest)``, minimum-jerk ramp ``s`` over ``ramp_s`` s.
+
+    ``s(u) = 10 u^3 - 15 u^4 + 6 u^5`` (Flash & Hogan 1985), ``u = min(t / ramp_s, 1)``: the
+    result starts at ``rest`` with zero velocity and acceleration and equals ``cycle`` after
+    the ramp. ``rest`` shape (D,), ``cycle`` (T, D).
+    """
+    u = np.clip((cycle.t - cycle.t[0]) / ramp_s, 0.0, 1.0)[:, None]
+    s = u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
+    return Trajectory(cycle.t, rest + s * (cycle.y - rest), meta=dict(cycle.meta))
+
+
+def _transient(cfg: dict[str, Any]) -> dict[str, Any]:
+    rest_clip = deepmimic.joint_vector(deepmimic.load_clip(cfg["rest_clip"]), cfg["joints"])
+    walk = deepmimic.repeat_cycle(deepmimic.load_clip(cfg["cycle_clip"]), cfg["n_cycles"])
+    period = walk.meta["period_s"]
+    ramp = cfg["ramp_cycles"] * period
+    demo = start_up_demo(rest_clip.y[-1], deepmimic.joint_vector(walk, cfg["joints"]), ramp)
+    start = time.perf_counter()
+    dmp = TransientRhythmicDMP(n_phase_basis=cfg["n_phase_basis"], n_rings=cfg["n_rings"]
+                               ).fit(demo, period=period, transient_ends=ramp)
+    out = dmp.rollout(duration=demo.duration, dt=demo.dt)
+    fit_s = time.perf_counter() - start
+    n = min(out.n_steps, demo.n_steps)
+    errors = joint_angle_errors(out.y[:n], demo.y[:n], demo.meta["joints"])
+    in_ramp = demo.t[:n] < ramp
+    angles = np.column_stack([e for j, e in errors.items() if j != "root_height"])
+    return {"demo": demo, "rollout": out, "ramp": ramp, "period": period, "fit_s": fit_s,
+            "metrics": {
+                "transient_rest_clip": cfg["rest_clip"], "transient_cycle_clip": cfg["cycle_clip"],
+                "transient_constructed": True, "transient_ramp_s": ramp,
+                "transient_ramp_rms_deg": _rms(angles[in_ramp]),
+                "transient_steady_rms_deg": _rms(angles[~in_ramp]),
+                "transient_max_deg": float(angles.max()),
+                "transient_height_rms_m": _rms(errors["root_height"]),
+                "transient_start_speed_rad_per_s": float(np.max(np.abs(out.yd[0, 1:]))),
+                "transient_demo_start_speed_rad_per_s": float(np.max(np.abs(demo.yd[0, 1:]))),
+                "transient_fit_time_s": fit_s,
+                "transient_rms_deg_by_joint": {j: _rms(e) for j, e in errors.items()
+                                               if j != "root_height"}}}
+
+
+# --------------------------------------------------------------------------- database
+def _transition_pairs(names: list[str], spec: Any) -> list[tuple[str, str]]:
+    if spec == "all":
+        return [(a, b) for a in names for b in names if a != b]
+    pairs = [tuple(p) for p in spec]
+    unknown = sorted({n for p in pairs for n in p} - set(names))
+    if unknown or any(len(p) != 2 for p in pairs):
+        raise ParameterError(f"gait: database.transitions must be \"all\" or [from, to] pairs of "
+                             f"{names}; unknown {unknown}")
+    return pairs  # type: ignore[return-value]
+
+
+def _database(cfg: dict[str, Any], work: Path, report: Any) -> dict[str, Any]:
+    names = [n for n in deepmimic.clip_names("humanoid3d") if n.startswith("humanoid3d_")]
+    clips = {n: deepmimic.joint_vector(deepmimic.load_clip(n), cfg["joints"]).resample(cfg["dt"])
+             for n in names}
+    vmax = np.max([np.max(np.abs(c.yd), axis=0) for c in clips.values()], axis=0)
+    store = MotionStore(work / "gait.db")
+    start = time.perf_counter()
+    store.add_clips(list(clips.values()), names=names)
+    build_index(store, dt=cfg["dt"])
+    build_s = time.perf_counter() - start
+    rows = []
+    pairs = _transition_pairs(names, cfg["transitions"])
+    for k, (a, b) in enumerate(pairs):
+        report(k, len(pairs), f"transition {a} -> {b}")
+        row: dict[str, Any] = {"from": a, "to": b}
+        t0 = time.perf_counter()
+        try:
+            traj, _, rep = synthesize(store, clips[a].y[-1], clips[b].y[0])
+        except MotorbaseError as exc:                      # refused, on purpose
+            row.update(answered=False, error=type(exc).__name__, message=str(exc)[:200])
+        except Exception as exc:  # noqa: BLE001 - counted: a crash is a finding, not a refusal
+            row.update(answered=False, error=type(exc).__name__, message=str(exc)[:200],
+                       unexplained=True)
+        else:
+            ratio = np.max(np.abs(traj.yd), axis=0) / vmax
+            row.update(answered=True, duration_s=float(traj.duration),
+                       peak_speed_ratio=float(ratio.max()),
+                       worst_dim=clips[a].meta["columns"][int(np.argmax(ratio))],
+                       found_level=rep.found_level, traj=traj)
+        row["time_s"] = time.perf_counter() - t0
+        rows.append(row)
+    store.close()
+    return {"rows": rows, "vmax": vmax, "build_s": build_s, "clips": clips,
+            "columns": clips[names[0]].meta["columns"]}
+
+
+def _database_metrics(db: dict[str, Any], cfg: dict[str, Any]) -> dict[str, Any]:
+    rows = db["rows"]
+    answered = [r for r in rows if r["answered"]]
+    ratios = np.array([r["peak_speed_ratio"] for r in answered])
+    errors: dict[str, int] = {}
+    for r in rows:
+        if not r["answered"] and not r.get("unexplained"):
+            errors[r["error"]] = errors.get(r["error"], 0) + 1
+    table = {f"{r['from'].replace('humanoid3d_', '')}->{r['to'].replace('humanoid3d_', '')}":
+             {k: v for k, v in r.items() if k not in ("traj", "from", "to")} for r in rows}
+    return {"database_clips": len(db["clips"]), "database_dt_s": cfg["dt"],
+            "database_columns": db["columns"],
+            "demo_peak_speed": dict(zip(db["columns"], db["vmax"].tolist())),
+            "database_build_time_s": db["build_s"],
+            "transitions_total": len(rows), "transitions_answered": len(answered),
+            "transitions_refused": len(rows) - len(answered),
+            "transitions_refused_by_error": errors,
+            "transitions_unexplained": sum(1 for r in rows if r.get("unexplained")),
+            "peak_speed_ratio_max": float(ratios.max()) if ratios.size else None,
+            "peak_speed_ratio_median": float(np.median(ratios)) if ratios.size else None,
+            "peak_speed_factor": cfg["speed_factor"],
+            "transitions_over_factor": int(np.sum(ratios > cfg["speed_factor"])),
+            "synthesize_time_ms_median": float(np.median([r["time_s"] for r in rows]) * 1e3),
+            "transitions": table}
+
+
+# -------------------------------------------------------------------------------- run
+def run(config: dict[str, Any] | None, out_dir: Path,
+        progress: ProgressCallback | None = None) -> ScenarioResult:
+    """Run the gait scenario; write ``periodic.png``, ``transient.png``, ``transitions.png``.
+
+    Parameters
+    ----------
+    config : dict, optional
+        Overrides of :data:`DEFAULT_CONFIG` (sections ``periodic``, ``transient``, ``database``).
+    out_dir : Path
+        Folder for the figures (created).
+    progress : callable, optional
+        ``progress(done, total, what)``.
+
+    Raises
+    ------
+    MissingExtraError
+        Without pybullet (extra ``data``), which ships the clips.
+    """
+    from . import _gait_figures as figures
+
+    cfg = merge_config(DEFAULT_CONFIG, config, where="gait")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    report = progress or (lambda done, total, what: None)
+    deepmimic.motions_dir()                               # MissingExtraError first
+    report(0, 4, "periodic DMPs")
+    fits = [_periodic_clip(name, cfg["periodic"]) for name in cfg["periodic"]["clips"]]
+    metrics = _periodic_metrics(fits, cfg["periodic"])
+    report(1, 4, "transient DMP")
+    transient = _transient(cfg["transient"])
+    metrics.update(transient["metrics"])
+    report(2, 4, "database transitions")
+    with tempfile.TemporaryDirectory() as work:
+        db = _database(cfg["database"], Path(work), lambda d, t, w: report(2, 4, w))
+    metrics.update(_database_metrics(db, cfg["database"]))
+    report(3, 4, "figures")
+    figs = {"periodic": figures.plot_periodic(fits, out_dir),
+            "transient": figures.plot_transient(transient, out_dir),
+            "transitions": figures.plot_transitions(db, cfg["database"], out_dir)}
+    report(4, 4, "done")
+    return ScenarioResult(metrics=metrics, figures=figs)
