@@ -48,7 +48,7 @@ def test_every_clip_matches_its_raw_json(name):
     # root position in metres is the file's, untouched
     np.testing.assert_array_equal(deepmimic.joint_values(clip, "root_position"), frames[:, 1:4])
     n_quat = 0
-    for joint, (start, stop, kind) in meta["joints"].items():
+    for start, stop, kind in meta["joints"].values():
         values = clip.y[:, start:stop]
         stored = frames[:, 1 + start:1 + stop]
         if kind == "hinge":
@@ -79,7 +79,7 @@ def test_known_facts_of_walk_run_and_getup():
     assert walk.meta["loop"] and run.meta["loop"]
     getup = deepmimic.load_clip("humanoid3d_getup_facedown")
     assert not getup.meta["loop"] and getup.n_steps == 183
-    assert getup.y[0, 1] < 0.15 < 0.8 < getup.y[-1, 1]          # lying -> standing (m)
+    assert getup.y[0, 1] < 0.15 and getup.y[-1, 1] > 0.8         # lying -> standing (m)
     # one walk cycle covers 1.24 m forward (x), a run cycle 2.85 m in 0.8 s
     assert walk.y[-1, 0] - walk.y[0, 0] == pytest.approx(1.2386, abs=1e-3)
     assert (run.y[-1, 0] - run.y[0, 0]) / run.duration == pytest.approx(3.56, abs=0.01)
@@ -146,3 +146,50 @@ def test_missing_pybullet_raises_missing_extra(monkeypatch):
     monkeypatch.setattr(builtins, "__import__", fake_import)
     with pytest.raises(MissingExtraError, match=r"motorbase\[data\]"):
         deepmimic.motions_dir()
+
+
+def test_repeat_cycle_plays_a_wrap_clip_as_deepmimic_does():
+    walk = deepmimic.load_clip("humanoid3d_walk")
+    n = walk.n_steps - 1
+    offset = walk.y[-1, :3] - walk.y[0, :3]
+    raw = deepmimic.repeat_cycle(walk, 3, remove_drift=False)
+    assert raw.n_steps == 3 * n + 1 and raw.duration == pytest.approx(3 * walk.duration)
+    assert raw.meta["period_s"] == pytest.approx(walk.duration)
+    np.testing.assert_allclose(np.diff(raw.t), np.tile(np.diff(walk.t), 3), atol=1e-12)
+    # cycle 2, frame 5: the clip's frame 5 moved by two cycle offsets horizontally (y is up)
+    np.testing.assert_allclose(raw.y[2 * n + 5, :3], walk.y[5, :3] + 2 * offset * [1, 0, 1])
+    np.testing.assert_allclose(raw.y[-1, :3], walk.y[-1, :3] + 2 * offset * [1, 0, 1])
+    # joints repeat (same rotation; signs kept continuous)
+    hip = deepmimic.joint_columns(walk, "right_hip")
+    np.testing.assert_allclose(np.abs(np.sum(raw.y[n + 7, hip] * walk.y[7, hip])), 1.0)
+    assert np.all(np.sum(raw.y[1:, hip] * raw.y[:-1, hip], axis=1) >= 0)
+    # drift removed: the root position is periodic, to rounding
+    steady = deepmimic.repeat_cycle(walk, 3)
+    np.testing.assert_allclose(steady.y[n:2 * n, :3], steady.y[:n, :3], atol=1e-12)
+    assert steady.meta["drift_m_per_s"] == pytest.approx(list(offset * [1, 0, 1] / walk.duration))
+    with pytest.raises(DatasetError, match="not cyclic"):
+        deepmimic.repeat_cycle(deepmimic.load_clip("humanoid3d_kick"), 2)
+    with pytest.raises(DatasetError, match="n_cycles"):
+        deepmimic.repeat_cycle(walk, 0)
+
+
+@pytest.mark.parametrize("name", HUMANOID)
+def test_joint_vector_maps_back_to_the_quaternions(name):
+    from motorbase.core.quaternion import quat_from_rotvec
+
+    clip = deepmimic.load_clip(name)
+    joints = ["right_hip", "right_knee", "right_ankle", "left_hip", "left_knee", "left_ankle"]
+    vec = deepmimic.joint_vector(clip, joints)
+    assert vec.n_dims == 15 and vec.meta["columns"][0] == "root_height"
+    np.testing.assert_array_equal(vec.y[:, 0], clip.y[:, 1])                 # y-up: height
+    for joint in joints:
+        start, stop, kind = vec.meta["joints"][joint]
+        if kind == "rotvec":
+            q = quat_from_rotvec(vec.y[:, start:stop])
+            assert np.max(rotation_angle(q, deepmimic.joint_values(clip, joint))) < 1e-9
+            assert np.all(np.linalg.norm(vec.y[:, start:stop], axis=1) <= np.pi + 1e-12)
+        else:
+            np.testing.assert_array_equal(vec.y[:, start], clip.y[:, deepmimic.joint_columns(
+                clip, joint)][:, 0])
+    with pytest.raises(DatasetError, match="root position"):
+        deepmimic.joint_vector(clip, ["root_position"])

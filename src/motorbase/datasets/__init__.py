@@ -13,4 +13,5 @@ Modules here use :mod:`motorbase.core` only.
 from . import deepmimic, lasa, synthetic
 from .synthetic import add_noise, minimum_jerk, sinusoid, workload_a_demo
 
-__all__ = ["lasa", "synthetic", "deepmimic", "minimum_jerk", "sinusoid", "workload_a_demo", "add_noise"]
+__all__ = ["lasa", "synthetic", "deepmimic", "minimum_jerk", "sinusoid", "workload_a_demo",
+           "add_noise"]

@@ -67,9 +67,22 @@ from ..core.quaternion import as_unit_quaternions, canonicalize, make_continuous
 from ..core.trajectory import Trajectory
 from ..errors import DatasetError, MissingExtraError
 
-__all__ = ["SKELETONS", "HUMANOID_JOINTS", "LAIKAGO_JOINTS", "NORM_TOLERANCE", "SOURCE",
-           "motions_dir", "clip_names", "load_clip", "load_file", "load_all", "joint_columns",
-           "joint_values", "repeat_cycle", "joint_vector"]
+__all__ = [
+    "HUMANOID_JOINTS",
+    "LAIKAGO_JOINTS",
+    "NORM_TOLERANCE",
+    "SKELETONS",
+    "SOURCE",
+    "clip_names",
+    "joint_columns",
+    "joint_values",
+    "joint_vector",
+    "load_all",
+    "load_clip",
+    "load_file",
+    "motions_dir",
+    "repeat_cycle",
+]
 
 SOURCE = ("DeepMimic reference motions (Peng et al. 2018) shipped in pybullet's "
           "pybullet_data/data/motions")
