@@ -193,3 +193,11 @@ def test_joint_vector_maps_back_to_the_quaternions(name):
                 clip, joint)][:, 0])
     with pytest.raises(DatasetError, match="root position"):
         deepmimic.joint_vector(clip, ["root_position"])
+
+
+def test_column_names_are_unique_and_follow_the_layout():
+    for name in ("humanoid3d_walk", "laikago_walk"):
+        columns = deepmimic.load_clip(name).meta["columns"]
+        assert len(set(columns)) == len(columns)
+        assert columns[:8] == ["root_x", "root_y", "root_z", "root_qw", "root_qx", "root_qy",
+                               "root_qz", "chest_qw" if name.startswith("humanoid") else "FR_hip"]

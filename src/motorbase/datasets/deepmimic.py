@@ -44,7 +44,7 @@ A :class:`~motorbase.Trajectory` with
   rotation), the first frame taken with its sign in the file;
 * ``meta``: ``name``, ``source``, ``path``, ``skeleton`` (``"humanoid3d"`` | ``"laikago"``),
   ``loop`` (bool, ``"Loop" == "wrap"``), ``loop_mode``, ``up_axis``, ``units``, ``columns``
-  (one name per column), ``joints`` (``{name: [first column, stop column, kind]}`` with
+  (one name per column: ``root_x``, ``root_qw`` ... ``right_knee``), ``joints`` (``{name: [first column, stop column, kind]}`` with
   kind ``"position"`` | ``"quaternion"`` | ``"hinge"``) and ``max_quaternion_norm_deviation``.
 
 Bad files (not JSON, no frames, frames of another width, non-finite numbers, non-positive
@@ -119,7 +119,7 @@ def _layout(skeleton: str) -> tuple[list[str], dict[str, list[Any]]]:
     joints: dict[str, list[Any]] = {"root_position": [0, 3, "position"]}
     for name, kind in SKELETONS[skeleton]["joints"]:
         start = len(columns)
-        columns += ([f"{name}_{c}" for c in "wxyz"] if kind == "quaternion" else [name])
+        columns += ([f"{name}_q{c}" for c in "wxyz"] if kind == "quaternion" else [name])
         joints[name] = [start, len(columns), kind]
     return columns, joints
 
