@@ -7,6 +7,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from motorbase.core.quaternion import rotation_angle
 from motorbase.datasets import deepmimic
@@ -201,3 +203,46 @@ def test_column_names_are_unique_and_follow_the_layout():
         assert len(set(columns)) == len(columns)
         assert columns[:8] == ["root_x", "root_y", "root_z", "root_qw", "root_qx", "root_qy",
                                "root_qz", "chest_qw" if name.startswith("humanoid") else "FR_hip"]
+
+
+def _random_humanoid_file(rng, n_frames):
+    """Frames in the humanoid layout: random durations, quaternions of any sign and norm 0.6-1.4."""
+    joints = deepmimic.load_clip("humanoid3d_walk").meta["joints"]
+    frames = np.zeros((n_frames, 44))
+    frames[:, 0] = rng.uniform(0.005, 0.1, n_frames)
+    frames[:, 1:4] = rng.normal(size=(n_frames, 3))
+    for start, stop, kind in joints.values():
+        if kind == "quaternion":
+            q = rng.normal(size=(n_frames, 4))
+            q *= rng.uniform(0.6, 1.4, (n_frames, 1)) / np.linalg.norm(q, axis=1, keepdims=True)
+            frames[:, 1 + start:1 + stop] = q
+        elif kind == "hinge":
+            frames[:, 1 + start] = rng.uniform(-3, 3, n_frames)
+    return frames
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_frames=st.integers(2, 40),
+       loop=st.sampled_from(["wrap", "none"]))
+def test_load_file_property_any_valid_frames(tmp_path_factory, seed, n_frames, loop):
+    """Any valid humanoid file: unit, continuous, same rotations; time = cumulative durations."""
+    from motorbase.core.quaternion import canonicalize
+
+    rng = np.random.default_rng(seed)
+    frames = _random_humanoid_file(rng, n_frames)
+    path = tmp_path_factory.mktemp("prop") / "random.txt"
+    path.write_text(json.dumps({"Loop": loop, "Frames": frames.tolist()}))
+    clip = deepmimic.load_file(path)
+    assert clip.meta["loop"] == (loop == "wrap")
+    np.testing.assert_allclose(clip.t, np.concatenate([[0.0], np.cumsum(frames[:-1, 0])]),
+                               rtol=1e-12, atol=1e-12)
+    for start, stop, kind in clip.meta["joints"].values():
+        stored = frames[:, 1 + start:1 + stop]
+        if kind == "quaternion":
+            q = clip.y[:, start:stop]
+            np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-12)
+            assert np.all(np.sum(q[1:] * q[:-1], axis=1) >= 0.0)
+            unit = stored / np.linalg.norm(stored, axis=1, keepdims=True)
+            np.testing.assert_allclose(canonicalize(q), canonicalize(unit), atol=1e-12)
+        else:
+            np.testing.assert_array_equal(clip.y[:, start:stop], stored)
