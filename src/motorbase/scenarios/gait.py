@@ -208,6 +208,26 @@ def start_up_demo(rest: np.ndarray, cycle: Trajectory, ramp_s: float) -> Traject
     return Trajectory(cycle.t, rest + s * (cycle.y - rest), meta=dict(cycle.meta))
 
 
+def start_speeds() -> dict[str, dict[str, float]]:
+    """Speeds over the first frame step of every humanoid clip: is any of them at rest?
+
+    ``joints_deg_per_s``: the largest ``|r_1 - r_0| / (t_1 - t_0)`` over all coordinates of
+    all joints but the root (:func:`deepmimic.joint_vector`: rotation vectors, hinges);
+    ``root_m_per_s``: ``|p_1 - p_0| / (t_1 - t_0)`` of the root position.
+    """
+    out = {}
+    for name in deepmimic.clip_names("humanoid3d"):
+        clip = deepmimic.load_clip(name)
+        joints = [j for j, (_, _, kind) in clip.meta["joints"].items()
+                  if kind != "position" and j != "root"]
+        vec = deepmimic.joint_vector(clip, joints, height=False)
+        step = clip.t[1] - clip.t[0]
+        out[name] = {"joints_deg_per_s": float(np.degrees(np.max(np.abs(vec.y[1] - vec.y[0])))
+                                               / step),
+                     "root_m_per_s": float(np.linalg.norm(clip.y[1, :3] - clip.y[0, :3]) / step)}
+    return out
+
+
 def _transient(cfg: dict[str, Any]) -> dict[str, Any]:
     rest_clip = deepmimic.joint_vector(deepmimic.load_clip(cfg["rest_clip"]), cfg["joints"])
     walk = deepmimic.repeat_cycle(deepmimic.load_clip(cfg["cycle_clip"]), cfg["n_cycles"])
@@ -226,6 +246,7 @@ def _transient(cfg: dict[str, Any]) -> dict[str, Any]:
     return {"demo": demo, "rollout": out, "ramp": ramp, "period": period, "fit_s": fit_s,
             "metrics": {
                 "transient_rest_clip": cfg["rest_clip"], "transient_cycle_clip": cfg["cycle_clip"],
+                "clip_start_speeds": start_speeds(),
                 "transient_constructed": True, "transient_ramp_s": ramp,
                 "transient_ramp_rms_deg": _rms(angles[in_ramp]),
                 "transient_steady_rms_deg": _rms(angles[~in_ramp]),
