@@ -64,6 +64,11 @@ def test_transient_dmp_starts_from_rest_and_settles(gait_small):
     assert m["transient_height_rms_m"] < 0.005
     # the rollout starts as the demonstration does, near rest (rad/s)
     assert m["transient_start_speed_rad_per_s"] < 0.05
+    # why the start-up is constructed: every shipped humanoid clip is already moving at its
+    # first frame step (joints; the slowest is punch at 55 deg/s)
+    speeds = m["clip_start_speeds"]
+    assert len(speeds) == 20
+    assert min(v["joints_deg_per_s"] for v in speeds.values()) > 20.0
 
 
 def test_transitions_answered_or_refused_within_limits(gait_small):

@@ -22,13 +22,17 @@ Real motion no one here recorded: the DeepMimic reference clips pybullet ships (
    :func:`~motorbase.datasets.deepmimic.joint_vector` (pelvis height m, rotation vectors and
    knee angles rad). Metrics: error during the ramp and on the steady cycles (deg, m).
 3. **Database** (Denisa & Ude 2015 search + jerk-minimal join): the 15 ``humanoid3d`` clips,
-   as lower-body joint vectors resampled to ``database.dt``, in a :class:`~motorbase.database.MotionStore`
-   with :func:`~motorbase.database.build_index`. For each ordered pair (a, b) of
-   ``database.transitions`` (``"all"``: 210), :func:`~motorbase.database.synthesize` makes a new
-   rest-to-rest movement from a's last frame to b's first frame. Each is answered or refused
-   (the error type is counted). The peak speed ratio of an answered one is
-   ``max_d max_t |v_d(t)| / vmax_d`` with ``vmax_d`` the demonstrations' peak speed in
-   dimension d (rad/s, m/s).
+   as lower-body joint vectors resampled to ``database.dt``, in a
+   :class:`~motorbase.database.MotionStore`; :func:`~motorbase.database.build_index` builds the
+   tree and graphs and derives the limits (:meth:`~motorbase.Limits.from_demonstrations`:
+   bounding box + ``margin``, peak velocity / acceleration / jerk x ``speed_factor``). For each
+   ordered pair (a, b) of ``database.transitions`` (``"all"``: 210),
+   :func:`~motorbase.database.synthesize` makes a new rest-to-rest movement from a's last frame
+   to b's first frame within those limits (or refuses it); the primitive's rollout is
+   stretched to meet them too. Each query is answered or refused (the error type is
+   counted). The peak speed ratio of an answered one is ``max_d max_t |v_d(t)| / vmax_d``
+   with ``vmax_d`` the demonstrations' peak speed in dimension d (rad/s, m/s); it is
+   computed here from the velocities, independently of the limit code.
 """
 
 from __future__ import annotations
@@ -40,10 +44,10 @@ from typing import Any
 
 import numpy as np
 
-from ..core.limits import Limits, time_scaled
+from ..core.limits import time_scaled
 from ..core.quaternion import quat_from_rotvec, rotation_angle
 from ..core.trajectory import Trajectory
-from ..database import MotionStore, build_index, synthesize
+from ..database import MotionStore, SearchIndex, as_search_index, build_index, synthesize
 from ..datasets import deepmimic
 from ..errors import InfeasibleMovementError, MotorbaseError, ParameterError
 from ..primitives import PeriodicCartesianDMP, RhythmicDMP, TransientRhythmicDMP
@@ -271,36 +275,36 @@ def _transition_pairs(names: list[str], spec: Any) -> list[tuple[str, str]]:
     return pairs  # type: ignore[return-value]
 
 
-def _transition(store: MotionStore, a: Trajectory, b: Trajectory, limits: Limits,
-                vmax: np.ndarray, what: str) -> dict[str, Any]:
-    """Synthesize a's last frame -> b's first frame; bring joined path and rollout in limits.
+def _transition(index: SearchIndex, a: Trajectory, b: Trajectory, vmax: np.ndarray,
+                what: str) -> dict[str, Any]:
+    """Synthesize a's last frame -> b's first frame within the index's derived limits.
 
-    The joined trajectory is time-scaled by :meth:`Limits.enforce`, the primitive's rollout by
-    a longer ``tau`` (:func:`~motorbase.core.limits.time_scaled`); a workspace violation
-    raises :class:`~motorbase.errors.InfeasibleMovementError`.
+    :func:`synthesize` applies the limits the index derived from its clips (time
+    re-parametrisation of the join; a bridge leaving the box is refused with
+    :class:`~motorbase.errors.InfeasibleMovementError`); the primitive's rollout is
+    stretched by a longer ``tau`` (:func:`~motorbase.core.limits.time_scaled`) to meet them too.
+    Both are checked again here with :meth:`Limits.check`, and their peak speeds compared with
+    the demonstrations' (``vmax``, per dimension) independently of the limit code.
     """
-    traj, prim, rep = synthesize(store, a.y[-1], b.y[0])
-    raw = float(np.max(np.max(np.abs(traj.yd), axis=0) / vmax))
-    joined = limits.enforce(traj, policy="scale", what=what)
-    rollout, k_rollout = time_scaled(lambda k: prim.rollout(tau=k * prim.tau_), limits,
+    traj, prim, rep = synthesize(index, a.y[-1], b.y[0])
+    rollout, k_rollout = time_scaled(lambda k: prim.rollout(tau=k * prim.tau_), index.limits,
                                      what=f"{what} (primitive rollout)")
-    ratios = [np.max(np.abs(x.yd), axis=0) / vmax for x in (joined, rollout)]
-    pair = np.maximum(np.max(np.abs(a.yd), axis=0), np.max(np.abs(b.yd), axis=0))
-    pair_ratio = max(float(np.max(np.max(np.abs(x.yd), axis=0) / pair)) for x in (joined, rollout))
+    peaks = [np.max(np.abs(x.yd), axis=0) for x in (traj, rollout)]
+    ratios = [p / vmax for p in peaks]
     worst = int(np.argmax(np.maximum(*ratios)))
-    checks = [limits.check(x) for x in (joined, rollout)]
-    return {"answered": True, "raw_peak_speed_ratio": raw,
+    pair = np.maximum(np.max(np.abs(a.yd), axis=0), np.max(np.abs(b.yd), axis=0))
+    checks = [index.limits.check(x) for x in (traj, rollout)]
+    return {"answered": True,
             "peak_speed_ratio": float(max(r.max() for r in ratios)),
             "rollout_peak_speed_ratio": float(ratios[1].max()),
-            "peak_speed_ratio_vs_pair": pair_ratio,
+            "peak_speed_ratio_vs_pair": float(max(np.max(p / pair) for p in peaks)),
             "worst_dim": a.meta["columns"][worst],
-            "time_scale": float(joined.meta.get("time_scale", 1.0)),
-            "rollout_time_scale": float(k_rollout),
+            "time_scale": float(rep.time_scale), "rollout_time_scale": float(k_rollout),
             "limit_ratios": {kind: max(c.ratios.get(kind, 0.0) for c in checks)
                              for kind in checks[0].ratios},
             "within_limits": all(c.ok for c in checks),
-            "duration_s": float(joined.duration), "found_level": rep.found_level,
-            "traj": joined}
+            "duration_s": float(traj.duration), "found_level": rep.found_level,
+            "n_partial_paths": rep.n_partial_paths, "traj": traj}
 
 
 def _database(cfg: dict[str, Any], work: Path, report: Any) -> dict[str, Any]:
@@ -308,13 +312,14 @@ def _database(cfg: dict[str, Any], work: Path, report: Any) -> dict[str, Any]:
     clips = {n: deepmimic.joint_vector(deepmimic.load_clip(n), cfg["joints"]).resample(cfg["dt"])
              for n in names}
     vmax = np.max([np.max(np.abs(c.yd), axis=0) for c in clips.values()], axis=0)
-    limits = Limits.from_demonstrations(clips.values(), factor=cfg["speed_factor"],
-                                        margin=cfg["margin"], units="m, rad")
     store = MotionStore(work / "gait.db")
     start = time.perf_counter()
     store.add_clips(list(clips.values()), names=names)
-    build_index(store, dt=cfg["dt"])
+    build_index(store, dt=cfg["dt"], limit_factor=cfg["speed_factor"],
+                limit_margin=cfg["margin"])
+    index = as_search_index(store)
     build_s = time.perf_counter() - start
+    store.close()
     rows = []
     pairs = _transition_pairs(names, cfg["transitions"])
     for k, (a, b) in enumerate(pairs):
@@ -322,7 +327,7 @@ def _database(cfg: dict[str, Any], work: Path, report: Any) -> dict[str, Any]:
         row: dict[str, Any] = {"from": a, "to": b}
         t0 = time.perf_counter()
         try:
-            row.update(_transition(store, clips[a], clips[b], limits, vmax, f"{a} -> {b}"))
+            row.update(_transition(index, clips[a], clips[b], vmax, f"{a} -> {b}"))
         except InfeasibleMovementError as exc:             # refused by the limits
             row.update(answered=False, error=type(exc).__name__, limit=exc.limit,
                        message=str(exc)[:200])
@@ -333,9 +338,8 @@ def _database(cfg: dict[str, Any], work: Path, report: Any) -> dict[str, Any]:
                        unexplained=True)
         row["time_s"] = time.perf_counter() - t0
         rows.append(row)
-    store.close()
-    return {"rows": rows, "vmax": vmax, "build_s": build_s, "clips": clips, "limits": limits,
-            "columns": clips[names[0]].meta["columns"]}
+    return {"rows": rows, "vmax": vmax, "build_s": build_s, "clips": clips,
+            "limits": index.limits, "columns": clips[names[0]].meta["columns"]}
 
 
 def _database_metrics(db: dict[str, Any], cfg: dict[str, Any]) -> dict[str, Any]:
@@ -368,7 +372,6 @@ def _database_metrics(db: dict[str, Any], cfg: dict[str, Any]) -> dict[str, Any]
             "transitions_time_scaled": sum(1 for r in answered if r["time_scale"] > 1.0
                                            or r["rollout_time_scale"] > 1.0),
             "time_scale_max": stat("time_scale", max),
-            "peak_speed_ratio_raw_max": stat("raw_peak_speed_ratio", max),
             "peak_speed_ratio_max": stat("peak_speed_ratio", max),
             "peak_speed_ratio_median": stat("peak_speed_ratio", np.median),
             "rollout_peak_speed_ratio_max": stat("rollout_peak_speed_ratio", max),
