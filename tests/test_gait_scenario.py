@@ -51,6 +51,11 @@ def test_periodic_dmps_reproduce_walk_and_run(gait_small):
         assert 1e-5 < clip["root_rms_m"] < 0.005
     assert m["periodic_rms_deg_max"] == max(
         v for c in (walk, run) for v in (*c["rms_deg"].values(), *c["hinge_rms_deg"].values()))
+    # executed with limits=: within the recording's derived limits, stretched where needed
+    assert m["periodic_outside_limits"] == 0
+    for clip in (walk, run):
+        for key, k in clip["time_scale"].items():
+            assert k >= 1.0 and (k == 1.0) == (clip["worst_limit"][key] is None), key
     # the recorded cycles do not close: the seam is where the periodic model must average
     assert run["loop_closure_deg"]["right_hip"] > 10.0
     assert m["periodic_max_deg"] > m["periodic_rms_deg_max"]
@@ -62,6 +67,7 @@ def test_transient_dmp_starts_from_rest_and_settles(gait_small):
     assert m["transient_rest_clip"] == "humanoid3d_getup_facedown"
     assert m["transient_ramp_rms_deg"] < 2.0 and m["transient_steady_rms_deg"] < 2.0
     assert m["transient_height_rms_m"] < 0.005
+    assert m["transient_within_limits"] is True and m["transient_time_scale"] >= 1.0
     # the rollout starts as the demonstration does, near rest (rad/s)
     assert m["transient_start_speed_rad_per_s"] < 0.05
     # why the start-up is constructed: every shipped humanoid clip is already moving at its

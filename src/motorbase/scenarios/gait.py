@@ -12,6 +12,10 @@ Real motion no one here recorded: the DeepMimic reference clips pybullet ships (
    ``n_basis`` is below the frames per cycle (walk 38, run 24), so the DMP compresses, it
    does not interpolate. Metrics: reproduction error at the key frames, ``*_deg`` (rotation
    angle between reproduced and recorded quaternions; hinge angle error) and ``*_m`` (root).
+   What a robot would execute: the same rollout with ``limits=`` the limits derived from the
+   recording itself (:meth:`~motorbase.Limits.from_demonstrations`, ``limit_factor`` 1.5,
+   orientations through :func:`~motorbase.core.limits.pose_view`); ``time_scale`` is the
+   period stretch that needed, ``worst_limit`` the bound that set it.
 2. **Transient** (:class:`~motorbase.TransientRhythmicDMP`, Ernesti et al. 2012): no shipped
    clip starts from rest and settles into a gait (walk and run are single cycles, the
    get-ups end standing but stop there), so the start-up is *constructed*, and said so: the
@@ -44,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.limits import time_scaled
+from ..core.limits import Limits, pose_view
 from ..core.quaternion import quat_from_rotvec, rotation_angle
 from ..core.trajectory import Trajectory
 from ..database import MotionStore, SearchIndex, as_search_index, build_index, synthesize
@@ -75,10 +79,11 @@ HINGES = ["right_knee", "right_elbow", "left_knee", "left_elbow"]
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "periodic": {"clips": ["humanoid3d_walk", "humanoid3d_run"], "joints": QUATERNION_JOINTS,
-                 "hinges": HINGES, "n_cycles": 4, "n_basis": 20, "seam_frames": 2},
+                 "hinges": HINGES, "n_cycles": 4, "n_basis": 20, "seam_frames": 2,
+                 "limit_factor": 1.5, "limit_margin": 0.1},
     "transient": {"rest_clip": "humanoid3d_getup_facedown", "cycle_clip": "humanoid3d_walk",
                   "joints": LOWER_BODY, "ramp_cycles": 1.0, "n_cycles": 5,
-                  "n_phase_basis": 25, "n_rings": 5},
+                  "n_phase_basis": 25, "n_rings": 5, "limit_factor": 1.5, "limit_margin": 0.1},
     "database": {"joints": LOWER_BODY, "dt": 1.0 / 30.0, "transitions": "all",
                  "speed_factor": 1.5, "margin": 0.1},
 }
@@ -100,6 +105,11 @@ TARGETS = [
            "the same away from the loop seam (2 frames either side)"),
     Target("periodic_root_rms_m_max", "<=", 0.005, "issue 11 (bound set by this scenario)",
            "root position (forward drift removed) reproduced to 5 mm RMS"),
+    Target("periodic_outside_limits", "==", 0, "issue 11",
+           "every periodic rollout, run with limits=, respects the limits derived from its "
+           "own recording (factor 1.5; the period is stretched where needed)"),
+    Target("transient_within_limits", "==", 1, "issue 11",
+           "the transient rollout, run with limits=, respects its recording's derived limits"),
     Target("transient_ramp_rms_deg", "<=", 2.0, "issue 11 (bound set by this scenario)",
            "transient DMP follows the constructed start-up from rest to 2 deg RMS"),
     Target("transient_steady_rms_deg", "<=", 2.0, "issue 11 (bound set by this scenario)",
@@ -139,6 +149,26 @@ def _rms(x: np.ndarray) -> float:
 
 
 # --------------------------------------------------------------------------- periodic
+def _executable(rollout: Any, demo: Trajectory, cfg: dict[str, Any], view: Any = None
+                ) -> dict[str, Any]:
+    """Run ``rollout(limits)`` within the limits derived from the demonstration it reproduces.
+
+    ``Limits.from_demonstrations([view(demo)], factor, margin)`` (``view``: what the limits
+    see, :func:`~motorbase.core.limits.pose_view` for poses); the primitive stretches its
+    period by ``k`` where it would break them. Returns ``k`` (``time_scale``), the kind of
+    bound that set it (``worst_limit``: the largest ratio of the unstretched rollout,
+    ``None`` if within) and whether the stretched rollout passes :meth:`Limits.check`.
+    """
+    view = view or (lambda tr: tr)
+    limits = Limits.from_demonstrations([view(demo)], factor=cfg["limit_factor"],
+                                        margin=cfg["limit_margin"])
+    first = limits.check(view(rollout(None)))
+    out = rollout(limits)
+    return {"time_scale": float(out.meta.get("time_scale", 1.0)),
+            "worst_limit": None if first.ok else first.worst(),
+            "within_limits": bool(limits.check(view(out)).ok)}
+
+
 def _periodic_clip(name: str, cfg: dict[str, Any]) -> dict[str, Any]:
     """Fit one PeriodicCartesianDMP per joint and one RhythmicDMP for the hinges."""
     clip = deepmimic.load_clip(name)
@@ -152,14 +182,19 @@ def _periodic_clip(name: str, cfg: dict[str, Any]) -> dict[str, Any]:
         dmp = PeriodicCartesianDMP("rhythmic", {"n_basis": cfg["n_basis"]}).fit(pose,
                                                                                 period=period)
         out = dmp.rollout(duration=demo.duration, dt=demo.dt)
+        executable = _executable(lambda lim, d=dmp: d.rollout(duration=demo.duration,
+                                                                dt=demo.dt, limits=lim),
+                                 pose, cfg, lambda tr: pose_view(tr, 3))
         n = min(out.n_steps, demo.n_steps)
         deg = np.degrees(rotation_angle(out.y[:n, 3:], pose.y[:n, 3:]))
         metres = np.linalg.norm(out.y[:n, :3] - root[:n], axis=1)
-        joints[joint] = {"deg": deg, "m": metres, "rollout": out, "demo": pose}
+        joints[joint] = {"deg": deg, "m": metres, "rollout": out, "demo": pose, **executable}
     hinge_demo = Trajectory(demo.t, np.column_stack([deepmimic.joint_values(demo, h)
                                                      for h in cfg["hinges"]]))
-    hinge_out = RhythmicDMP(n_basis=cfg["n_basis"]).fit(hinge_demo, period=period).rollout(
-        duration=demo.duration, dt=demo.dt)
+    hinge_dmp = RhythmicDMP(n_basis=cfg["n_basis"]).fit(hinge_demo, period=period)
+    hinge_out = hinge_dmp.rollout(duration=demo.duration, dt=demo.dt)
+    hinge_exec = _executable(lambda lim: hinge_dmp.rollout(duration=demo.duration, dt=demo.dt,
+                                                           limits=lim), hinge_demo, cfg)
     n = min(hinge_out.n_steps, demo.n_steps)
     hinge_deg = np.degrees(np.abs(hinge_out.y[:n] - hinge_demo.y[:n]))
     fit_s = time.perf_counter() - start
@@ -171,6 +206,7 @@ def _periodic_clip(name: str, cfg: dict[str, Any]) -> dict[str, Any]:
                for j in cfg["joints"]}
     return {"name": name, "period": period, "joints": joints, "hinges": hinge_deg,
             "hinge_rollout": hinge_out, "hinge_demo": hinge_demo, "fit_s": fit_s,
+            "hinge_exec": hinge_exec,
             "closure_deg": closure, "frames_per_cycle": frames, "off_seam": off_seam,
             "speed": float(np.linalg.norm(demo.meta["drift_m_per_s"]))}
 
@@ -188,6 +224,10 @@ def _periodic_metrics(fits: list[dict[str, Any]], cfg: dict[str, Any]) -> dict[s
                                  for j, v in f["joints"].items()},
             "hinge_rms_deg": dict(zip(cfg["hinges"], np.sqrt(np.mean(f["hinges"] ** 2, 0)).tolist())),
             "root_rms_m": max(_rms(v["m"]) for v in f["joints"].values()),
+            "time_scale": {**{j: v["time_scale"] for j, v in f["joints"].items()},
+                           "hinges": f["hinge_exec"]["time_scale"]},
+            "worst_limit": {**{j: v["worst_limit"] for j, v in f["joints"].items()},
+                            "hinges": f["hinge_exec"]["worst_limit"]},
             "loop_closure_deg": f["closure_deg"], "fit_time_s": f["fit_s"]}
     rms = [v for c in per_clip.values() for v in (*c["rms_deg"].values(), *c["hinge_rms_deg"].values())]
     off = [v for c in per_clip.values() for v in c["off_seam_rms_deg"].values()]
@@ -196,6 +236,10 @@ def _periodic_metrics(fits: list[dict[str, Any]], cfg: dict[str, Any]) -> dict[s
             "periodic_rms_deg_mean": float(np.mean(rms)),
             "periodic_max_deg": float(max(max(c["max_deg"].values()) for c in per_clip.values())),
             "periodic_root_rms_m_max": float(max(c["root_rms_m"] for c in per_clip.values())),
+            "periodic_time_scale_max": float(max(max(c["time_scale"].values())
+                                                 for c in per_clip.values())),
+            "periodic_outside_limits": sum(not v["within_limits"] for f in fits
+                                           for v in (*f["joints"].values(), f["hinge_exec"])),
             "periodic_n_basis": cfg["n_basis"]}
 
 
@@ -243,6 +287,8 @@ def _transient(cfg: dict[str, Any]) -> dict[str, Any]:
                                ).fit(demo, period=period, transient_ends=ramp)
     out = dmp.rollout(duration=demo.duration, dt=demo.dt)
     fit_s = time.perf_counter() - start
+    executable = _executable(lambda lim: dmp.rollout(duration=demo.duration, dt=demo.dt,
+                                                     limits=lim), demo, cfg)
     n = min(out.n_steps, demo.n_steps)
     errors = joint_angle_errors(out.y[:n], demo.y[:n], demo.meta["joints"])
     in_ramp = demo.t[:n] < ramp
@@ -259,6 +305,9 @@ def _transient(cfg: dict[str, Any]) -> dict[str, Any]:
                 "transient_start_speed_rad_per_s": float(np.max(np.abs(out.yd[0, 1:]))),
                 "transient_demo_start_speed_rad_per_s": float(np.max(np.abs(demo.yd[0, 1:]))),
                 "transient_fit_time_s": fit_s,
+                "transient_time_scale": executable["time_scale"],
+                "transient_worst_limit": executable["worst_limit"],
+                "transient_within_limits": executable["within_limits"],
                 "transient_rms_deg_by_joint": {j: _rms(e) for j, e in errors.items()
                                                if j != "root_height"}}}
 
@@ -275,20 +324,20 @@ def _transition_pairs(names: list[str], spec: Any) -> list[tuple[str, str]]:
     return pairs  # type: ignore[return-value]
 
 
-def _transition(index: SearchIndex, a: Trajectory, b: Trajectory, vmax: np.ndarray,
-                what: str) -> dict[str, Any]:
+def _transition(index: SearchIndex, a: Trajectory, b: Trajectory, vmax: np.ndarray
+                ) -> dict[str, Any]:
     """Synthesize a's last frame -> b's first frame within the index's derived limits.
 
     :func:`synthesize` applies the limits the index derived from its clips (time
     re-parametrisation of the join; a bridge leaving the box is refused with
     :class:`~motorbase.errors.InfeasibleMovementError`); the primitive's rollout is
-    stretched by a longer ``tau`` (:func:`~motorbase.core.limits.time_scaled`) to meet them too.
+    stretched by a longer ``tau`` (``rollout(limits=...)``) to meet them too.
     Both are checked again here with :meth:`Limits.check`, and their peak speeds compared with
     the demonstrations' (``vmax``, per dimension) independently of the limit code.
     """
     traj, prim, rep = synthesize(index, a.y[-1], b.y[0])
-    rollout, k_rollout = time_scaled(lambda k: prim.rollout(tau=k * prim.tau_), index.limits,
-                                     what=f"{what} (primitive rollout)")
+    rollout = prim.rollout(limits=index.limits)
+    k_rollout = rollout.meta.get("time_scale", 1.0)
     peaks = [np.max(np.abs(x.yd), axis=0) for x in (traj, rollout)]
     ratios = [p / vmax for p in peaks]
     worst = int(np.argmax(np.maximum(*ratios)))
@@ -327,7 +376,7 @@ def _database(cfg: dict[str, Any], work: Path, report: Any) -> dict[str, Any]:
         row: dict[str, Any] = {"from": a, "to": b}
         t0 = time.perf_counter()
         try:
-            row.update(_transition(index, clips[a], clips[b], vmax, f"{a} -> {b}"))
+            row.update(_transition(index, clips[a], clips[b], vmax))
         except InfeasibleMovementError as exc:             # refused by the limits
             row.update(answered=False, error=type(exc).__name__, limit=exc.limit,
                        message=str(exc)[:200])
