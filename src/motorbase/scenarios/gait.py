@@ -4,7 +4,7 @@ Real motion no one here recorded: the DeepMimic reference clips pybullet ships (
 2018; :mod:`motorbase.datasets.deepmimic`, extra ``data``). Three parts:
 
 1. **Periodic** (Ijspeert et al. 2013 rhythmic DMP; Ude et al. 2014 orientation): each cyclic
-   clip of ``periodic.clips`` (walk, run) is played ``n_cycles`` times
+   clip of ``periodic.clips`` (walk, run, the walker's straight walk) is played ``n_cycles`` times
    (:func:`~motorbase.datasets.deepmimic.repeat_cycle`, root position with the mean forward
    velocity removed) and every joint of ``periodic.joints`` gets a
    :class:`~motorbase.PeriodicCartesianDMP` over ``[root position (m), joint quaternion]``
@@ -78,7 +78,8 @@ QUATERNION_JOINTS = ["root", "chest", "neck", "right_hip", "right_ankle", "right
 HINGES = ["right_knee", "right_elbow", "left_knee", "left_elbow"]
 
 DEFAULT_CONFIG: dict[str, Any] = {
-    "periodic": {"clips": ["humanoid3d_walk", "humanoid3d_run"], "joints": QUATERNION_JOINTS,
+    "periodic": {"clips": ["humanoid3d_walk", "humanoid3d_run", "walker/0walk_forward"],
+                 "joints": QUATERNION_JOINTS,
                  "hinges": HINGES, "n_cycles": 4, "n_basis": 20, "seam_frames": 2,
                  "limit_factor": 1.5, "limit_margin": 0.1},
     "transient": {"rest_clip": "humanoid3d_getup_facedown", "cycle_clip": "humanoid3d_walk",
@@ -88,7 +89,8 @@ DEFAULT_CONFIG: dict[str, Any] = {
                  "speed_factor": 1.5, "margin": 0.1},
 }
 SMALL_CONFIG: dict[str, Any] = {
-    "periodic": {"joints": ["root", "right_hip", "right_ankle"], "n_cycles": 3},
+    "periodic": {"clips": ["humanoid3d_walk", "humanoid3d_run"],
+                 "joints": ["root", "right_hip", "right_ankle"], "n_cycles": 3},
     "transient": {"n_cycles": 4},
     "database": {"transitions": [["humanoid3d_walk", "humanoid3d_run"],
                                  ["humanoid3d_run", "humanoid3d_walk"],
