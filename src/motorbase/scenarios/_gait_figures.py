@@ -21,10 +21,10 @@ def _relative_rotvec_deg(q: np.ndarray, ref: np.ndarray) -> np.ndarray:
 def plot_periodic(fits: list[dict[str, Any]], out_dir: Path) -> Path:
     """Per clip: hip and ankle rotation (deg) and knee angle, recorded vs DMP; root height."""
     fig, axes = viz.new_figure(len(fits), 3, size=(14.0, 3.4 * len(fits) + 0.6),
-                               title="Gait: periodic DMPs of DeepMimic walk / run "
+                               title="Gait: periodic DMPs of DeepMimic walking and running "
                                      "(dots: motion capture key frames, lines: DMP)")
     for row, fit in enumerate(fits):
-        short = fit["name"].replace("humanoid3d_", "")
+        short = fit["name"].replace("humanoid3d_", "").replace("walker/0walk_forward", "walker")
         shown = [j for j in ("right_hip", "right_ankle", "root") if j in fit["joints"]][:2]
         for col, joint in enumerate(shown):
             ax = axes[row, col]
@@ -37,7 +37,7 @@ def plot_periodic(fits: list[dict[str, Any]], out_dir: Path) -> Path:
                 ax.plot(item["demo"].t, rec[:, c], ".", color=color, ms=3)
                 ax.plot(item["rollout"].t, dmp[:, c], "-", color=color, lw=1.1,
                         label=f"r{'xyz'[c]}")
-            ax.set_title(f"{short}: {joint} rotation from its first frame "
+            ax.set_title(f"{short}: {joint} rotation vs first frame "
                          f"(RMS {np.sqrt(np.mean(item['deg'] ** 2)):.2f} deg)", fontsize="small")
             ax.set_xlabel("time (s)")
             ax.set_ylabel("rotation vector (deg)")
