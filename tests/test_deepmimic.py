@@ -246,3 +246,16 @@ def test_load_file_property_any_valid_frames(tmp_path_factory, seed, n_frames, l
             np.testing.assert_allclose(canonicalize(q), canonicalize(unit), atol=1e-12)
         else:
             np.testing.assert_array_equal(clip.y[:, start:stop], stored)
+
+
+def test_helpers_refuse_what_is_not_a_deepmimic_clip():
+    from motorbase.core.trajectory import Trajectory
+
+    plain = Trajectory([0.0, 1.0], [[0.0], [1.0]])
+    for call in (lambda: deepmimic.joint_columns(plain, "root"),
+                 lambda: deepmimic.repeat_cycle("walk", 2),
+                 lambda: deepmimic.joint_vector(plain, ["right_hip"])):
+        with pytest.raises(DatasetError, match="expected a DeepMimic clip"):
+            call()
+    with pytest.raises(DatasetError, match="list of joint names"):
+        deepmimic.joint_vector(deepmimic.load_clip("humanoid3d_walk"), "right_hip")

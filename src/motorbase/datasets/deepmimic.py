@@ -294,6 +294,16 @@ def load_file(path: str | Path, name: str | None = None) -> Trajectory:
     return Trajectory(t, y, meta=meta)
 
 
+def _check_clip(clip: Any) -> Trajectory:
+    """``clip`` if it is a Trajectory from this loader (with ``meta["joints"]``), else raise."""
+    if not isinstance(clip, Trajectory) or not isinstance(clip.meta.get("joints"), dict) \
+            or "up_axis" not in clip.meta:
+        raise DatasetError(f"expected a DeepMimic clip (a Trajectory from load_clip / load_file, "
+                           f"whose meta holds 'joints' and 'up_axis'), got "
+                           f"{type(clip).__name__}")
+    return clip
+
+
 def joint_columns(clip: Trajectory, joint: str) -> slice:
     """The columns of ``joint`` (a name of ``clip.meta["joints"]``) in ``clip.y``.
 
@@ -302,8 +312,8 @@ def joint_columns(clip: Trajectory, joint: str) -> slice:
     DatasetError
         If the clip has no such joint (the message lists its joints).
     """
-    joints = clip.meta.get("joints", {})
-    if joint not in joints:
+    joints = _check_clip(clip).meta["joints"]
+    if not isinstance(joint, str) or joint not in joints:
         raise DatasetError(f"joint {joint!r} is not in clip {clip.meta.get('name')!r}; its "
                            f"joints are {', '.join(joints)}")
     start, stop, _ = joints[joint]
@@ -339,7 +349,7 @@ def repeat_cycle(clip: Trajectory, n_cycles: int, remove_drift: bool = True) -> 
         ``n_cycles (N - 1) + 1`` samples, the clip's columns; ``meta`` adds ``n_cycles``,
         ``period_s`` and ``drift_m_per_s`` (the removed horizontal velocity, m/s).
     """
-    if not clip.meta.get("loop"):
+    if not _check_clip(clip).meta.get("loop"):
         raise DatasetError(f"clip {clip.meta.get('name')!r} is not cyclic (\"Loop\": "
                            f"{clip.meta.get('loop_mode')!r}); only \"wrap\" clips repeat")
     if isinstance(n_cycles, bool) or not isinstance(n_cycles, (int, np.integer)) or n_cycles < 1:
@@ -390,6 +400,9 @@ def joint_vector(clip: Trajectory, joints: Sequence[str], height: bool = True) -
         Columns as ``meta["columns"]`` (``root_height``, ``right_hip_rx`` ...), ``meta`` with
         ``name``, ``units``, ``loop`` and ``joints`` (``{name: [start, stop, kind]}``).
     """
+    _check_clip(clip)
+    if isinstance(joints, str) or not all(isinstance(j, str) for j in joints):
+        raise DatasetError(f"joints must be a list of joint names, got {joints!r}")
     cols: list[np.ndarray] = []
     names: list[str] = []
     layout: dict[str, list[Any]] = {}
