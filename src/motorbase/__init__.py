@@ -8,10 +8,12 @@ from . import errors
 from .core import Trajectory
 from .primitives import (DMP, CartesianDMP, JoinedModifiedDMP, ModifiedDMP, PeriodicCartesianDMP,
                          QuaternionDMP, RhythmicDMP, TransientRhythmicDMP, load_primitive)
+from .primitives import ProDMP, ProMP, blend_promps
 
 __version__ = "0.1.0"
 
 __all__ = ["Trajectory", "DMP", "ModifiedDMP", "JoinedModifiedDMP", "QuaternionDMP", "CartesianDMP",
            "RhythmicDMP", "TransientRhythmicDMP", "PeriodicCartesianDMP",
            "load_primitive", "errors",
+           "ProMP", "ProDMP", "blend_promps",
            "__version__"]

@@ -1,4 +1,4 @@
-"""Movement primitives: discrete, modified (joining), Cartesian and rhythmic DMPs."""
+"""Movement primitives: discrete, modified (joining), Cartesian and rhythmic DMPs; ProMP, ProDMP."""
 
 from ._base import Primitive, load_primitive
 from ._runner import Runner
@@ -13,6 +13,9 @@ from .periodic_cartesian import PeriodicCartesianDMP, PeriodicCartesianRunner
 from .rhythmic_dmp import RHYTHMIC_FIT_METHODS, PeriodicRunner, RhythmicDMP, orbital_distance
 from .transient_rhythmic_dmp import (RING_SPACINGS, TRANSIENT_FIT_METHODS, HopfTransientsWarning,
                                      TransientRhythmicDMP)
+from .promp import ProMP
+from .prodmp import ProDMP
+from ._promp_blend import blend_promps
 from .quaternion_dmp import (QUATERNION_FIT_METHODS, QUATERNION_PRESETS, QUATERNION_SCALINGS,
                              QuaternionDMP, QuaternionDMPRunner)
 
@@ -25,4 +28,5 @@ __all__ = ["Primitive", "load_primitive", "Runner", "DMP", "DMPRunner", "FIT_MET
            "RING_SPACINGS",
            "TRANSIENT_FIT_METHODS", "PeriodicCartesianDMP", "PeriodicCartesianRunner",
            "AdaptiveFrequencyOscillator", "OscillatorTrace", "PeriodEstimate", "DrivenRollout", "drive",
-           "estimate_period", "fundamental_phase", "lock_in_time", "transient_end"]
+           "estimate_period", "fundamental_phase", "lock_in_time", "transient_end",
+           "ProMP", "ProDMP", "blend_promps"]

@@ -1,0 +1,84 @@
+"""Input checks shared by ProMP and ProDMP: demonstrations, via-point times and values."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..core.trajectory import Trajectory
+from ..errors import ParameterError, TrajectoryError
+
+__all__ = ["check_demos", "check_phase_times", "check_prior", "obs_array"]
+
+_TIME_TOL = 1e-9
+
+
+def check_demos(demos: Sequence[Trajectory], n_basis: int, who: str) -> int:
+    """Check ``demos`` (>= 2 Trajectories, same D, more samples than basis functions); return D."""
+    if isinstance(demos, Trajectory) or not isinstance(demos, Sequence):
+        raise TrajectoryError(f"{who}.fit expects a list of Trajectory demonstrations, "
+                              f"got {type(demos).__name__}")
+    if len(demos) < 2:
+        raise TrajectoryError(f"{who}.fit needs at least 2 demonstrations to learn a "
+                              f"distribution, got {len(demos)}; for one demonstration use DMP")
+    dims = []
+    for i, demo in enumerate(demos):
+        if not isinstance(demo, Trajectory):
+            raise TrajectoryError(f"demonstration {i} is a {type(demo).__name__}, not a Trajectory")
+        if demo.n_steps <= n_basis:
+            raise TrajectoryError(f"demonstration {i} has {demo.n_steps} samples but n_basis = "
+                                  f"{n_basis}; it needs more samples than basis functions")
+        dims.append(demo.n_dims)
+    if len(set(dims)) != 1:
+        first_bad = next(i for i, d in enumerate(dims) if d != dims[0])
+        raise TrajectoryError(f"demonstrations have different dimensions: demonstration 0 has "
+                              f"{dims[0]}, demonstration {first_bad} has {dims[first_bad]}; "
+                              "give demonstrations of one dimension")
+    return dims[0]
+
+
+def check_phase_times(t: ArrayLike, duration: float, name: str) -> np.ndarray:
+    """Times (K,) inside [0, duration] (rounding tolerance), else ``ParameterError``."""
+    try:
+        arr = np.atleast_1d(np.asarray(t, dtype=float))
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be numeric times (s), got {t!r}") from None
+    if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be a non-empty 1-D array of finite times (s)")
+    tol = _TIME_TOL * max(duration, 1.0)
+    bad = (arr < -tol) | (arr > duration + tol)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ParameterError(f"{name}[{i}] = {arr[i]!r} s lies outside the phase range "
+                             f"[0, {duration!r}] s of the primitive; give times within it")
+    return np.clip(arr, 0.0, duration)
+
+
+def check_prior(value: Any) -> float:
+    """``prior_strength`` as a finite float >= 0."""
+    try:
+        kappa = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"prior_strength must be a number >= 0, got {value!r}") from None
+    if not np.isfinite(kappa) or kappa < 0:
+        raise ParameterError(f"prior_strength must be a finite number >= 0, got {value!r}")
+    return kappa
+
+
+def obs_array(value: ArrayLike, n_obs: int, n_dims: int, name: str) -> np.ndarray:
+    """Observed values as (K, D) finite floats (a (D,) vector is accepted for K = 1)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be numeric, got {value!r}") from None
+    if arr.shape == (n_dims,) and n_obs == 1:
+        arr = arr[None, :]
+    if arr.shape != (n_obs, n_dims):
+        raise ParameterError(f"{name} must have shape ({n_obs}, {n_dims}) (one row per time), "
+                             f"got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} contains non-finite values")
+    return arr
