@@ -8,7 +8,9 @@ From K example movements labelled with task queries ``q_k`` (e.g. object positio
 2. regress ``Z`` on ``q`` -- locally weighted linear (or quadratic) regression
    (``method="lwr"``, numpy only; bandwidth by leave-one-out cross-validation) or Gaussian
    process regression (``method="gpr"``, scikit-learn, extra ``learn``), which also gives
-   the predictive uncertainty;
+   the predictive uncertainty, or a contextual ProMP (``method="promp"``: a joint Gaussian
+   over ProMP weights, duration and query, conditioned on the new query; Paraschos et al.
+   2013, :mod:`motorbase.generalize._promp`), also with uncertainty;
 3. rebuild the trajectory (``t = s_j T``) and fit a DMP to it (tau = T, g = last sample).
 
 Reference: A. Ude, A. Gams, T. Asfour, J. Morimoto, "Task-specific generalization of
@@ -28,10 +30,12 @@ from ..errors import NotFittedError, ParameterError
 from ..primitives.dmp import DMP
 from ._gpr import GaussianProcessOutputs
 from ._lwr import BANDWIDTH_FACTORS, LocallyWeightedRegression, default_bandwidth
+from ._promp import ContextualProMPOutputs
 from ._normalize import lwr_output_scale, normalize_examples, outputs_to_trajectory
 
 __all__ = [
     "BANDWIDTH_FACTORS",
+    "ContextualProMPOutputs",
     "METHODS",
     "GaussianProcessOutputs",
     "Generalizer",
@@ -42,7 +46,7 @@ __all__ = [
     "outputs_to_trajectory",
 ]
 
-METHODS = ("lwr", "gpr")
+METHODS = ("lwr", "gpr", "promp")
 
 
 class Generalizer:
@@ -50,8 +54,9 @@ class Generalizer:
 
     Parameters
     ----------
-    method : {"lwr", "gpr"}
-        Locally weighted linear regression or Gaussian process regression.
+    method : {"lwr", "gpr", "promp"}
+        Locally weighted linear regression, Gaussian process regression, or a contextual
+        ProMP conditioned on the query (:class:`ContextualProMPOutputs`).
     n_samples : int, default 100
         M, normalised instants per example.
     bandwidth : float or array-like, shape (m,), optional
@@ -70,6 +75,8 @@ class Generalizer:
         GPR optimiser restarts (default 0: one deterministic L-BFGS-B run) and seed.
     degree : {1, 2}, default 1
         LWR local model: linear (Ude et al. 2010) or quadratic (Cleveland & Devlin 1988).
+    promp_basis : int, default 20
+        ProMP kernels per dimension for ``method="promp"``.
 
     Attributes
     ----------
@@ -93,7 +100,7 @@ class Generalizer:
     def __init__(self, method: str = "lwr", n_samples: int = 100,
                  bandwidth: float | ArrayLike | None = None, ridge: float = 1e-8,
                  primitive: DMP | None = None, gpr_kernel: Any = None, n_restarts: int = 0,
-                 random_state: int = 0, degree: int = 1) -> None:
+                 random_state: int = 0, degree: int = 1, promp_basis: int = 20) -> None:
         if method not in METHODS:
             raise ParameterError(f"method must be one of {METHODS}, got {method!r}")
         if isinstance(n_samples, bool) or int(n_samples) != n_samples or n_samples < 4:
@@ -110,6 +117,9 @@ class Generalizer:
         self.gpr_kernel = gpr_kernel
         self.n_restarts = n_restarts
         self.random_state = random_state
+        if isinstance(promp_basis, bool) or int(promp_basis) != promp_basis or promp_basis < 2:
+            raise ParameterError(f"promp_basis must be an integer >= 2, got {promp_basis!r}")
+        self.promp_basis = int(promp_basis)
 
     # -------------------------------------------------------------------- fit
     def fit(self, queries: ArrayLike, examples: Sequence[Trajectory | DMP]) -> Generalizer:
@@ -133,6 +143,8 @@ class Generalizer:
         if self.method == "lwr":
             model = LocallyWeightedRegression(self.bandwidth, self.ridge, self.degree,
                                               lwr_output_scale(outputs, n_dims)).fit(q, outputs)
+        elif self.method == "promp":
+            model = ContextualProMPOutputs(self.promp_basis).fit(q, outputs, n_dims)
         else:
             if q.shape[0] < 2:
                 raise ParameterError("method='gpr' needs at least 2 examples")
@@ -173,9 +185,9 @@ class Generalizer:
         self._check_fitted()
         q = self._check_queries(queries, self.queries_.shape[1])
         if return_std:
-            if self.method != "gpr":
-                raise ParameterError("uncertainty comes from the Gaussian process; "
-                                     "use method='gpr' for return_std=True")
+            if self.method == "lwr":
+                raise ParameterError("uncertainty comes from the Gaussian process or the "
+                                     "ProMP; use method='gpr' or 'promp' for return_std=True")
             return self.model_.predict(q, return_std=True)
         return self.model_.predict(q)
 
