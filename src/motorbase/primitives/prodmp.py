@@ -218,15 +218,18 @@ class ProDMP(Primitive):
             out.append(x if c == 0 else x / tau)
         return (out[0], out[1]) if velocities else out[0]
 
-    def replan(self, t: float, y: ArrayLike, yd: ArrayLike) -> ProDMP:
+    def replan(self, t: float, y: ArrayLike, yd: ArrayLike, tau: float | None = None) -> "ProDMP":
         """The same distribution restarted from the state ``(y, yd)`` at time ``t`` (s).
 
-        The new primitive's rollouts and samples start at ``t`` exactly in ``(y, yd)``:
-        replanning from where the robot is is continuous in position and velocity.
+        ``tau`` (s) is the duration of the movement being executed (default ``tau_``); it
+        becomes the new default, so the new primitive's rollouts and samples start at ``t``
+        exactly in ``(y, yd)``: replanning from where the robot is is continuous in position
+        and velocity (Li et al. 2023, sec. IV-C).
         """
         self._check_fitted()
-        t0 = float(check_phase_times(t, self.tau_, "t")[0])
-        new = self._with()
+        tau = self.tau_ if tau is None else as_positive(tau, "tau")
+        t0 = float(check_phase_times(t, tau, "t")[0])
+        new = self._with(tau_=tau)
         new.t0_ = t0
         new.y0_, new.yd0_ = as_vector(y, self.n_dims_, "y"), as_vector(yd, self.n_dims_, "yd")
         return new
