@@ -46,6 +46,7 @@ def test_trained_on_synthesized_series_predicts_a_new_synthesis():
     gen = Generalizer("promp").fit(queries, series)
     truth = synthesize(index, [0, 0.45], [1, 0.45])[0]
     pred, std, _ = gen.predict_trajectory([0.45], return_std=True)
+    assert std.shape == pred.y.shape and np.all(std >= 0)
     s = np.linspace(0, 1, pred.n_steps)
     ref = np.column_stack([np.interp(s * truth.duration, truth.t - truth.t[0], truth.y[:, d])
                            for d in range(2)])

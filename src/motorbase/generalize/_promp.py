@@ -46,7 +46,7 @@ class ContextualProMPOutputs:
         self.prior_strength = float(prior_strength)
         self.ridge = float(ridge)
 
-    def fit(self, queries: np.ndarray, outputs: np.ndarray, n_dims: int) -> "ContextualProMPOutputs":
+    def fit(self, queries: np.ndarray, outputs: np.ndarray, n_dims: int) -> ContextualProMPOutputs:
         """Learn the joint Gaussian from queries (K, m) and output rows (K, M n + 1)."""
         k, m = queries.shape
         if k < 2:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.linalg import LinAlgError, cho_factor, cho_solve
+from scipy.linalg.lapack import dpotrf, dtrtrs
 
 from ..errors import ParameterError
 from ._promp_checks import obs_array
@@ -105,8 +105,9 @@ def observation_covariance(cov: ArrayLike | None, n_obs: int, n_dims: int, name:
     variances, a (D, D) matrix shared by all observations or a (K, D, D) stack; each block
     must be symmetric positive definite.
     """
+    size = n_obs * n_dims
     if cov is None:
-        return np.eye(n_obs * n_dims) * default
+        return np.eye(size) * default
     try:
         c = np.asarray(cov, dtype=float)
     except (TypeError, ValueError):
@@ -114,32 +115,38 @@ def observation_covariance(cov: ArrayLike | None, n_obs: int, n_dims: int, name:
     if not np.all(np.isfinite(c)):
         raise ParameterError(f"{name} contains non-finite values")
     if c.ndim == 0:
-        c = np.eye(n_dims) * float(c)
-    elif c.shape == (n_dims,):
+        if c <= 0:
+            raise ParameterError(f"{name} = {float(c)!r} is not positive definite; give a "
+                                 "variance > 0")
+        return np.eye(size) * float(c)
+    if c.shape == (n_dims,):
         c = np.diag(c)
     if c.shape == (n_dims, n_dims):
         c = np.broadcast_to(c, (n_obs, n_dims, n_dims))
     if c.shape != (n_obs, n_dims, n_dims):
         raise ParameterError(f"{name} must be a scalar, shape ({n_dims},), ({n_dims}, {n_dims}) "
                              f"or ({n_obs}, {n_dims}, {n_dims}); got {np.shape(cov)}")
-    for k, block in enumerate(c):
-        if not np.allclose(block, block.T, rtol=1e-10, atol=0.0):
-            raise ParameterError(f"{name}[{k}] is not symmetric: {block.tolist()}")
-        try:
-            cho_factor(block, lower=True)
-        except LinAlgError:
-            raise ParameterError(
-                f"{name}[{k}] is not positive definite (eigenvalues "
-                f"{np.linalg.eigvalsh(block).round(12).tolist()}); give variances > 0") from None
-    out = np.zeros((n_obs * n_dims, n_obs * n_dims))
-    for k in range(n_obs):
-        out[k * n_dims:(k + 1) * n_dims, k * n_dims:(k + 1) * n_dims] = c[k]
-    return out
+    asym = np.abs(c - np.swapaxes(c, 1, 2)).max(axis=(1, 2)) > 1e-10 * np.abs(c).max(axis=(1, 2))
+    if asym.any():
+        k = int(np.argmax(asym))
+        raise ParameterError(f"{name}[{k}] is not symmetric: {c[k].tolist()}")
+    try:
+        np.linalg.cholesky(c)
+    except np.linalg.LinAlgError:
+        k = int(np.argmin(np.linalg.eigvalsh(c)[:, 0]))
+        raise ParameterError(
+            f"{name}[{k}] is not positive definite (eigenvalues "
+            f"{np.linalg.eigvalsh(c[k]).round(12).tolist()}); give variances > 0") from None
+    out = np.zeros((n_obs, n_dims, n_obs, n_dims))
+    idx = np.arange(n_obs)
+    out[idx, :, idx, :] = c
+    return out.reshape(size, size)
 
 
 def condition_gaussian(mean: np.ndarray, cov: np.ndarray, design: np.ndarray,
                        target: np.ndarray, noise: np.ndarray,
-                       offset: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                       offset: np.ndarray | None = None,
+                       design_cov: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Condition ``w ~ N(mean, cov)`` on ``target = design w + offset + e``, ``e ~ N(0, noise)``.
 
     Paraschos et al. 2013, eqs. (5)-(7) with all via-points stacked in ``design``::
@@ -153,25 +160,58 @@ def condition_gaussian(mean: np.ndarray, cov: np.ndarray, design: np.ndarray,
     mean : ndarray, shape (P,); cov : ndarray, shape (P, P)
     design : ndarray, shape (M, P)
         Stacked observation rows ``H``.
-    target : ndarray, shape (M,); noise : ndarray, shape (M, M) (PD); offset : shape (M,)
+    target : ndarray, shape (M,)
+    noise : ndarray, shape (M, M) (PD) or (M,) (its diagonal, > 0)
+    offset : ndarray, shape (M,), optional
+    design_cov : ndarray, shape (M, P), optional
+        ``H Sigma`` if already computed.
 
     Returns
     -------
-    mean, cov : the conditioned Gaussian (cov symmetrised).
+    mean, cov : the conditioned Gaussian. With ``S = U^T U`` (Cholesky) and
+        ``G = U^-T H Sigma``: ``L H Sigma = G^T G`` and ``L r = G^T U^-T r``, so the new
+        covariance ``Sigma - G^T G`` is symmetric by construction.
     """
-    hs = design @ cov                                   # (M, P)
-    innovation_cov = noise + hs @ design.T
-    try:
-        factor = cho_factor(innovation_cov, lower=True)
-    except LinAlgError:
+    hs = design @ cov if design_cov is None else design_cov          # (M, P)
+    innovation_cov = hs @ design.T
+    if noise.ndim == 1:
+        innovation_cov.flat[::innovation_cov.shape[0] + 1] += noise
+    else:
+        innovation_cov += noise
+    factor, info = dpotrf(innovation_cov, lower=0, clean=1, overwrite_a=1)   # S = U^T U
+    if info != 0:
         raise ParameterError("the observations are degenerate (their predicted covariance is "
-                             "singular); give a positive observation variance cov") from None
-    residual = target - design @ mean - (0.0 if offset is None else offset)
-    gain_t = cho_solve(factor, hs)                      # (M, P) = L^T
-    new_mean = mean + gain_t.T @ residual
-    new_cov = cov - hs.T @ gain_t
-    new_cov = 0.5 * (new_cov + new_cov.T)
+                             "singular); give a positive observation variance cov")
+    m, p = hs.shape
+    rhs = np.empty((m, p + 1), order="F")        # [H Sigma | residual], solved by U^T at once
+    rhs[:, :p] = hs
+    np.subtract(target, design @ mean, out=rhs[:, p])
+    if offset is not None:
+        rhs[:, p] -= offset
+    solved, info = dtrtrs(factor, rhs, lower=0, trans=1, overwrite_b=1)
+    if info != 0:  # pragma: no cover - only on invalid arguments
+        raise np.linalg.LinAlgError(f"dtrtrs failed with info = {info}")
+    g = solved[:, :p]                             # G = U^-T H Sigma: L H Sigma = G^T G
+    new_mean = mean + solved[:, p] @ g
+    new_cov = cov - g.T @ g                       # symmetric by construction (syrk)
     return new_mean, new_cov
+
+
+def _noise_of(value_cov: ArrayLike | None, n_obs: int, n_dims: int, name: str,
+              default: float) -> np.ndarray:
+    """Diagonal (K D,) for ``None`` or a scalar variance, else the full matrix."""
+    if value_cov is None:
+        return np.full(n_obs * n_dims, default)
+    if np.ndim(value_cov) == 0:
+        try:
+            var = float(value_cov)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{name} must be numeric, got {value_cov!r}") from None
+        if not np.isfinite(var) or var <= 0:
+            raise ParameterError(f"{name} = {var!r} is not positive definite; give a "
+                                 "variance > 0")
+        return np.full(n_obs * n_dims, var)
+    return observation_covariance(value_cov, n_obs, n_dims, name, default)
 
 
 def condition_on_observations(mean: np.ndarray, cov: np.ndarray, observations: list,
@@ -185,20 +225,29 @@ def condition_on_observations(mean: np.ndarray, cov: np.ndarray, observations: l
     """
     if not observations:
         raise ParameterError("condition needs positions y and/or velocities yd at the times t")
-    rows, targets, offsets, noises = [], [], [], []
+    rows, targets, offsets, noises, products = [], [], [], [], []
     for design, offset, value, value_cov, name in observations:
         target = obs_array(value, n_obs, n_dims, name).ravel()
-        predicted = float(np.einsum("ij,jk,ik->i", design, cov, design).mean())
-        default = 1e-8 * max(predicted, 1e-20 * (1.0 + float(np.mean(target**2))))
-        noises.append(observation_covariance(value_cov, n_obs, n_dims, f"{name} covariance",
-                                             default))
+        hs = design @ cov
+        predicted = float(np.einsum("ij,ij->", hs, design)) / design.shape[0]
+        default = 1e-8 * max(predicted, 1e-20 * (1.0 + float(target @ target) / target.size))
+        noises.append(_noise_of(value_cov, n_obs, n_dims, f"{name} covariance", default))
         rows.append(design)
+        products.append(hs)
         targets.append(target)
-        offsets.append(np.zeros(target.size) if offset is None else offset)
-    from scipy.linalg import block_diag
+        offsets.append(offset)
+    if len(rows) == 1:
+        return condition_gaussian(mean, cov, rows[0], targets[0], noises[0], offsets[0],
+                                  products[0])
+    offsets = [np.zeros(t.size) if o is None else o for o, t in zip(offsets, targets)]
+    if all(n.ndim == 1 for n in noises):
+        noise = np.concatenate(noises)
+    else:
+        from scipy.linalg import block_diag
 
-    return condition_gaussian(mean, cov, np.vstack(rows), np.concatenate(targets),
-                              block_diag(*noises), np.concatenate(offsets))
+        noise = block_diag(*[np.diag(n) if n.ndim == 1 else n for n in noises])
+    return condition_gaussian(mean, cov, np.vstack(rows), np.concatenate(targets), noise,
+                              np.concatenate(offsets), np.vstack(products))
 
 
 def covariance_root(cov: np.ndarray) -> np.ndarray:

@@ -43,18 +43,21 @@ def check_demos(demos: Sequence[Trajectory], n_basis: int, who: str) -> int:
 def check_phase_times(t: ArrayLike, duration: float, name: str) -> np.ndarray:
     """Times (K,) inside [0, duration] (rounding tolerance), else ``ParameterError``."""
     try:
-        arr = np.atleast_1d(np.asarray(t, dtype=float))
+        arr = np.array(t, dtype=float, ndmin=1)
     except (TypeError, ValueError):
         raise ParameterError(f"{name} must be numeric times (s), got {t!r}") from None
-    if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
+    if arr.ndim != 1 or arr.size == 0:
         raise ParameterError(f"{name} must be a non-empty 1-D array of finite times (s)")
+    lo, hi = arr.min(), arr.max()
     tol = _TIME_TOL * max(duration, 1.0)
-    bad = (arr < -tol) | (arr > duration + tol)
-    if bad.any():
+    if not (lo >= -tol and hi <= duration + tol):          # also catches NaN
+        bad = ~((arr >= -tol) & (arr <= duration + tol))
         i = int(np.argmax(bad))
         raise ParameterError(f"{name}[{i}] = {arr[i]!r} s lies outside the phase range "
-                             f"[0, {duration!r}] s of the primitive; give times within it")
-    return np.clip(arr, 0.0, duration)
+                             f"[0, {duration!r}] s of the primitive; give finite times within it")
+    if lo < 0.0 or hi > duration:
+        np.clip(arr, 0.0, duration, out=arr)
+    return arr
 
 
 def check_prior(value: Any) -> float:
@@ -74,11 +77,12 @@ def obs_array(value: ArrayLike, n_obs: int, n_dims: int, name: str) -> np.ndarra
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ParameterError(f"{name} must be numeric, got {value!r}") from None
-    if arr.shape == (n_dims,) and n_obs == 1:
-        arr = arr[None, :]
     if arr.shape != (n_obs, n_dims):
-        raise ParameterError(f"{name} must have shape ({n_obs}, {n_dims}) (one row per time), "
-                             f"got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+        if arr.shape == (n_dims,) and n_obs == 1:
+            arr = arr[None, :]
+        else:
+            raise ParameterError(f"{name} must have shape ({n_obs}, {n_dims}) (one row per "
+                                 f"time), got {arr.shape}")
+    if not np.isfinite(arr).all():
         raise ParameterError(f"{name} contains non-finite values")
     return arr

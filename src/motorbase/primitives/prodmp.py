@@ -218,7 +218,7 @@ class ProDMP(Primitive):
             out.append(x if c == 0 else x / tau)
         return (out[0], out[1]) if velocities else out[0]
 
-    def replan(self, t: float, y: ArrayLike, yd: ArrayLike, tau: float | None = None) -> "ProDMP":
+    def replan(self, t: float, y: ArrayLike, yd: ArrayLike, tau: float | None = None) -> ProDMP:
         """The same distribution restarted from the state ``(y, yd)`` at time ``t`` (s).
 
         ``tau`` (s) is the duration of the movement being executed (default ``tau_``); it
@@ -273,9 +273,10 @@ class ProDMP(Primitive):
         return self._with(mean_w_=mean, cov_w_=covw)
 
     def _with(self, **learned: Any) -> ProDMP:
-        new = type(self)(**self.get_params())
-        for name in ("mean_w_", "cov_w_", "t0_", "y0_", "yd0_", "tau_", "dt_"):
-            setattr(new, name, learned.get(name, getattr(self, name)))
+        new = object.__new__(type(self))          # same hyper-parameters (already checked)
+        new.__dict__.update(self.__dict__)
+        for name, value in learned.items():
+            setattr(new, name, value)
         new.weights_ = np.empty((0, self.mean_w_.size))
         return new
 

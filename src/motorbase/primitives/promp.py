@@ -29,14 +29,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..core.basis import WIDTH_RULES, GaussianBasis
+from ..core.basis import WIDTH_RULES, GaussianBasis, widths_from_centers
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
 from ._base import Primitive, as_positive
 from ._fitting import ridge_factor, solve_factored
-from ._gaussian import (condition_on_observations, fit_weight_gaussian, gaussian_log_likelihood,
-                        sample_gaussian)
+from ._gaussian import (
+    condition_on_observations,
+    fit_weight_gaussian,
+    gaussian_log_likelihood,
+    sample_gaussian,
+)
 from ._promp_checks import check_demos, check_phase_times, check_prior
 
 __all__ = ["ProMP"]
@@ -100,8 +104,15 @@ class ProMP(Primitive):
     # ----------------------------------------------------------------- basis
     @property
     def basis(self) -> GaussianBasis:
-        """The kernels over the phase [0, 1]."""
-        return GaussianBasis.from_centers(np.linspace(0.0, 1.0, self.n_basis), self.width_rule)
+        """The kernels over the phase [0, 1] (built once per hyper-parameter set)."""
+        key = (self.n_basis, self.width_rule)
+        cached = self.__dict__.get("_basis_cache")
+        if cached is None or cached[0] != key:
+            centers = np.linspace(0.0, 1.0, self.n_basis)
+            cached = (key, GaussianBasis._trusted(centers, widths_from_centers(centers,
+                                                                                self.width_rule)))
+            self.__dict__["_basis_cache"] = cached
+        return cached[1]
 
     def basis_functions(self, phase: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """``phi(z)`` and ``d phi / dz`` at phases ``z`` (K,), each shape (K, N)."""
@@ -245,13 +256,25 @@ class ProMP(Primitive):
                            duration: float | None = None) -> np.ndarray:
         """Rows ``H`` (K D, D N) mapping ``w`` to positions (0) or velocities (1) at times ``t``."""
         t, duration = self._grid(t, duration, None)
-        phi, dphi = self.basis_functions(t / duration)
-        rows = phi if derivative == 0 else dphi / duration
+        return self._design(t / duration, derivative, duration)
+
+    def _design(self, z: np.ndarray, derivative: int, duration: float) -> np.ndarray:
+        if derivative == 0:
+            # phi(z) for z in [0, 1]: the nearest centre is within half a spacing, so the
+            # largest kernel is >= exp(-h dc^2 / 4) and plain normalisation cannot underflow
+            basis = self.basis
+            log_a = np.subtract.outer(z, basis.centers)
+            log_a *= log_a
+            log_a *= -basis.widths
+            rows = np.exp(log_a, out=log_a)
+            rows /= rows.sum(axis=1, keepdims=True)
+        else:
+            rows = self.basis.normalized_with_slope(z)[1] / duration
         d, n = self.n_dims_, self.n_basis
-        design = np.zeros((t.size, d, d, n))
+        design = np.zeros((z.size, d, d * n))
         for k in range(d):
-            design[:, k, k, :] = rows
-        return design.reshape(t.size * d, d * n)
+            design[:, k, k * n:(k + 1) * n] = rows
+        return design.reshape(z.size * d, d * n)
 
     def condition(self, t: ArrayLike, y: ArrayLike | None = None, cov: ArrayLike | None = None,
                   yd: ArrayLike | None = None, yd_cov: ArrayLike | None = None) -> ProMP:
@@ -275,12 +298,12 @@ class ProMP(Primitive):
             Same hyper-parameters, conditioned ``mu_w, Sigma_w``.
         """
         self._check_fitted()
-        t = check_phase_times(t, self.duration_, "t")
-        observations = [(self.observation_design(t, derivative), None, value, value_cov, name)
+        z = check_phase_times(t, self.duration_, "t") / self.duration_
+        observations = [(self._design(z, derivative, self.duration_), None, value, value_cov, name)
                         for derivative, value, value_cov, name in ((0, y, cov, "y"), (1, yd, yd_cov, "yd"))
                         if value is not None]
         mean, covw = condition_on_observations(self.mean_w_, self.cov_w_, observations,
-                                               t.size, self.n_dims_)
+                                               z.size, self.n_dims_)
         return self._with(mean_w_=mean, cov_w_=covw)
 
     def with_duration(self, duration: float) -> ProMP:
@@ -290,9 +313,10 @@ class ProMP(Primitive):
         return self._with(duration_=duration, dt_=self.dt_ * duration / self.duration_)
 
     def _with(self, **learned: Any) -> ProMP:
-        new = type(self)(**self.get_params())
-        for name in ("mean_w_", "cov_w_", "noise_var_", "duration_", "dt_"):
-            setattr(new, name, learned.get(name, getattr(self, name)))
+        new = object.__new__(type(self))          # same hyper-parameters (already checked)
+        new.__dict__.update(self.__dict__)
+        for name, value in learned.items():
+            setattr(new, name, value)
         new.weights_ = np.empty((0, self.mean_w_.size))
         return new
 

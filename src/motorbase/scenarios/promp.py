@@ -35,7 +35,7 @@ from ..errors import ParameterError
 from ..primitives import ProDMP, ProMP
 from ._base import ProgressCallback, ScenarioResult, Target, merge_config
 
-__all__ = ["run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "HEADLINE", "TARGETS"]
+__all__ = ["DEFAULT_CONFIG", "HEADLINE", "SMALL_CONFIG", "TARGETS", "TITLE", "run"]
 
 TITLE = "LASA ProMP / ProDMP: learn from 6 demonstrations, predict and condition the 7th"
 HEADLINE = ["heldout_rmse_mm_mean", "heldout_loglik_per_sample_mean", "via_error_mm_max_3",
