@@ -219,7 +219,7 @@ def condition_on_observations(mean: np.ndarray, cov: np.ndarray, observations: l
     """Condition on several kinds of observations at once (positions, velocities ...).
 
     ``observations`` holds ``(design (K D, P), offset (K D,) or None, value (K, D), value_cov,
-    name)`` per kind; ``value_cov`` as in :func:`observation_covariance`, default ``1e-8`` x
+    name)`` per kind; ``value_cov`` as in :func:`observation_covariance`, default ``1e-10`` x
     the mean predicted variance of that kind (an almost exact via-point). One stacked update
     (:func:`condition_gaussian`).
     """
@@ -230,7 +230,7 @@ def condition_on_observations(mean: np.ndarray, cov: np.ndarray, observations: l
         target = obs_array(value, n_obs, n_dims, name).ravel()
         hs = design @ cov
         predicted = float(np.einsum("ij,ij->", hs, design)) / design.shape[0]
-        default = 1e-8 * max(predicted, 1e-20 * (1.0 + float(target @ target) / target.size))
+        default = 1e-10 * max(predicted, 1e-20 * (1.0 + float(target @ target) / target.size))
         noises.append(_noise_of(value_cov, n_obs, n_dims, f"{name} covariance", default))
         rows.append(design)
         products.append(hs)

@@ -288,7 +288,7 @@ class ProMP(Primitive):
             Desired positions.
         cov : optional
             Their noise covariance: scalar, (D,), (D, D) or (K, D, D), positive definite;
-            default ``1e-8`` x the predicted variance there (an almost exact via-point).
+            default ``1e-10`` x the predicted variance there (an almost exact via-point).
         yd, yd_cov : optional
             Desired velocities (units/s) at the same times and their covariance.
 
