@@ -75,7 +75,8 @@ class ProDMP(Primitive):
     >>> demos = [Trajectory(t, np.c_[a * (10 * t**3 - 15 * t**4 + 6 * t**5)]) for a in (0.9, 1.1)]
     >>> pd = ProDMP(n_basis=10).fit(demos)
     >>> later = pd.replan(0.5, [0.6], [1.0])
-    >>> later.rollout().y[0, 0], later.rollout().yd[0, 0]
+    >>> start = later.rollout()
+    >>> float(start.y[0, 0]), float(start.yd[0, 0])
     (0.6, 1.0)
     """
 
