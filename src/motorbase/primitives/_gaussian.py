@@ -250,6 +250,63 @@ def condition_on_observations(mean: np.ndarray, cov: np.ndarray, observations: l
                               np.concatenate(offsets), np.vstack(products))
 
 
+def condition_per_dimension(mean: np.ndarray, cov: np.ndarray, rows: np.ndarray,
+                            target: np.ndarray, kinds: list) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`condition_gaussian` for a block-diagonal design ``H = I_D (x) rows`` (ProMP).
+
+    The same observation rows (J, N) apply to every dimension, so ``H Sigma`` is one batched
+    product ``rows @ Sigma[d]`` and ``H Sigma H^T`` one more; ``H`` itself is never formed.
+    Observations are ordered dimension-major internally.
+
+    Parameters
+    ----------
+    mean : ndarray, shape (D N,); cov : ndarray, shape (D N, D N)
+    rows : ndarray, shape (J, N)
+        Basis rows of all observations (e.g. K position rows, then K velocity rows).
+    target : ndarray, shape (J, D)
+    kinds : list of (n_rows, value_cov, name)
+        Consecutive groups of ``rows`` with their noise argument (as
+        :func:`observation_covariance`; default ``1e-10`` x the group's mean predicted
+        variance).
+    """
+    n_rows, n_basis = rows.shape
+    n_dims = target.shape[1]
+    p = cov.shape[0]
+    hs = (rows @ cov.reshape(n_dims, n_basis, p)).reshape(n_dims * n_rows, p)    # (d, j) rows
+    innovation = (hs.reshape(-1, n_basis) @ rows.T).reshape(n_dims * n_rows, n_dims * n_rows)
+    diag = innovation.flat[::n_dims * n_rows + 1].reshape(n_dims, n_rows)
+    noises, start, full = [], 0, False
+    for count, value_cov, name in kinds:
+        predicted = float(diag[:, start:start + count].mean())
+        default = 1e-10 * max(predicted, 1e-300)
+        noise = _noise_of(value_cov, count, n_dims, name, default)       # (k, d) order
+        full = full or noise.ndim == 2
+        noises.append(noise)
+        start += count
+    if not full:
+        noise = np.concatenate(noises).reshape(n_rows, n_dims).T.ravel()
+        innovation.flat[::n_dims * n_rows + 1] += noise
+    else:
+        from scipy.linalg import block_diag
+
+        block = block_diag(*[np.diag(n) if n.ndim == 1 else n for n in noises])   # (j, d)
+        order = (np.arange(n_rows)[None, :] * n_dims + np.arange(n_dims)[:, None]).ravel()
+        innovation += block[np.ix_(order, order)]
+    factor, info = dpotrf(innovation, lower=0, clean=1, overwrite_a=1)
+    if info != 0:
+        raise ParameterError("the observations are degenerate (their predicted covariance is "
+                             "singular); give a positive observation variance cov")
+    rhs = np.empty((n_dims * n_rows, p + 1), order="F")
+    rhs[:, :p] = hs
+    predicted_mean = rows @ mean.reshape(n_dims, n_basis).T                      # (J, D)
+    rhs[:, p] = (target - predicted_mean).T.ravel()
+    solved, info = dtrtrs(factor, rhs, lower=0, trans=1, overwrite_b=1)
+    if info != 0:  # pragma: no cover - only on invalid arguments
+        raise np.linalg.LinAlgError(f"dtrtrs failed with info = {info}")
+    g = solved[:, :p]
+    return mean + solved[:, p] @ g, cov - g.T @ g
+
+
 def covariance_root(cov: np.ndarray) -> np.ndarray:
     """``R`` with ``R R^T = cov`` for a symmetric PSD ``cov`` (eigen-decomposition, negative
     rounding eigenvalues set to 0), shape (P, P)."""

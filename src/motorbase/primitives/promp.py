@@ -36,12 +36,12 @@ from ..errors import ParameterError, TrajectoryError
 from ._base import Primitive, as_positive
 from ._fitting import ridge_factor, solve_factored
 from ._gaussian import (
-    condition_on_observations,
+    condition_per_dimension,
     fit_weight_gaussian,
     gaussian_log_likelihood,
     sample_gaussian,
 )
-from ._promp_checks import check_demos, check_phase_times, check_prior
+from ._promp_checks import check_demos, check_phase_times, check_prior, obs_array
 
 __all__ = ["ProMP"]
 
@@ -258,18 +258,22 @@ class ProMP(Primitive):
         t, duration = self._grid(t, duration, None)
         return self._design(t / duration, derivative, duration)
 
+    def _rows(self, z: np.ndarray, derivative: int, duration: float) -> np.ndarray:
+        """``phi(z)`` (K, N) for positions, ``phi'(z) / T`` for velocities."""
+        if derivative:
+            return self.basis.normalized_with_slope(z)[1] / duration
+        # z in [0, 1]: the nearest centre is within half a spacing, so the largest kernel is
+        # >= exp(-h dc^2 / 4) and the plain normalisation cannot underflow
+        basis = self.basis
+        log_a = np.subtract.outer(z, basis.centers)
+        log_a *= log_a
+        log_a *= -basis.widths
+        rows = np.exp(log_a, out=log_a)
+        rows /= rows.sum(axis=1, keepdims=True)
+        return rows
+
     def _design(self, z: np.ndarray, derivative: int, duration: float) -> np.ndarray:
-        if derivative == 0:
-            # phi(z) for z in [0, 1]: the nearest centre is within half a spacing, so the
-            # largest kernel is >= exp(-h dc^2 / 4) and plain normalisation cannot underflow
-            basis = self.basis
-            log_a = np.subtract.outer(z, basis.centers)
-            log_a *= log_a
-            log_a *= -basis.widths
-            rows = np.exp(log_a, out=log_a)
-            rows /= rows.sum(axis=1, keepdims=True)
-        else:
-            rows = self.basis.normalized_with_slope(z)[1] / duration
+        rows = self._rows(z, derivative, duration)
         d, n = self.n_dims_, self.n_basis
         design = np.zeros((z.size, d, d * n))
         for k in range(d):
@@ -299,11 +303,20 @@ class ProMP(Primitive):
         """
         self._check_fitted()
         z = check_phase_times(t, self.duration_, "t") / self.duration_
-        observations = [(self._design(z, derivative, self.duration_), None, value, value_cov, name)
-                        for derivative, value, value_cov, name in ((0, y, cov, "y"), (1, yd, yd_cov, "yd"))
-                        if value is not None]
-        mean, covw = condition_on_observations(self.mean_w_, self.cov_w_, observations,
-                                               z.size, self.n_dims_)
+        if y is None and yd is None:
+            raise ParameterError("condition needs positions y and/or velocities yd at the times t")
+        rows, targets, kinds = [], [], []
+        d = self.n_dims_
+        for derivative, value, value_cov, name in ((0, y, cov, "y"), (1, yd, yd_cov, "yd")):
+            if value is not None:
+                targets.append(obs_array(value, z.size, d, name))
+                rows.append(self._rows(z, derivative, self.duration_))
+                kinds.append((z.size, value_cov, f"{name} covariance"))
+        if len(rows) == 1:
+            rows, targets = rows[0], targets[0]
+        else:
+            rows, targets = np.vstack(rows), np.vstack(targets)
+        mean, covw = condition_per_dimension(self.mean_w_, self.cov_w_, rows, targets, kinds)
         return self._with(mean_w_=mean, cov_w_=covw)
 
     def with_duration(self, duration: float) -> ProMP:
