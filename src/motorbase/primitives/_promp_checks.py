@@ -1,4 +1,4 @@
-"""Input checks shared by ProMP and ProDMP: demonstrations, via-point times and values."""
+"""Shared by ProMP and ProDMP: checks of demonstrations, via-point times and values; copies."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
 
-__all__ = ["check_demos", "check_phase_times", "check_prior", "obs_array"]
+__all__ = ["check_demos", "check_phase_times", "check_prior", "obs_array", "copy_with"]
 
 _TIME_TOL = 1e-9
 
@@ -86,3 +86,14 @@ def obs_array(value: ArrayLike, n_obs: int, n_dims: int, name: str) -> np.ndarra
     if not np.isfinite(arr).all():
         raise ParameterError(f"{name} contains non-finite values")
     return arr
+
+
+def copy_with(prim: Any, learned: dict[str, Any]) -> Any:
+    """A copy of a fitted primitive with some learned attributes replaced (e.g. a conditioned
+    weight distribution); the hyper-parameters were checked already, so no re-validation.
+    The demonstrations' weights do not describe the new distribution and are dropped."""
+    new = object.__new__(type(prim))
+    new.__dict__.update(prim.__dict__)
+    new.__dict__.update(learned)
+    new.weights_ = np.empty((0, prim.mean_w_.size))
+    return new

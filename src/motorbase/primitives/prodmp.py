@@ -40,7 +40,7 @@ from ..core.trajectory import Trajectory
 from ..errors import ParameterError
 from ._base import Primitive, as_positive, as_vector
 from ._gaussian import condition_on_observations, fit_weight_gaussian, sample_gaussian
-from ._promp_checks import check_demos, check_phase_times, check_prior
+from ._promp_checks import check_demos, check_phase_times, check_prior, copy_with
 from .dmp import DMP
 
 __all__ = ["ProDMP"]
@@ -274,12 +274,7 @@ class ProDMP(Primitive):
         return self._with(mean_w_=mean, cov_w_=covw)
 
     def _with(self, **learned: Any) -> ProDMP:
-        new = object.__new__(type(self))          # same hyper-parameters (already checked)
-        new.__dict__.update(self.__dict__)
-        for name, value in learned.items():
-            setattr(new, name, value)
-        new.weights_ = np.empty((0, self.mean_w_.size))
-        return new
+        return copy_with(self, learned)
 
     # ---------------------------------------------------------- serialisation
     def _learned_to_dict(self) -> dict[str, Any]:

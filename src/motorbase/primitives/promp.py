@@ -41,7 +41,7 @@ from ._gaussian import (
     gaussian_log_likelihood,
     sample_gaussian,
 )
-from ._promp_checks import check_demos, check_phase_times, check_prior, obs_array
+from ._promp_checks import check_demos, check_phase_times, check_prior, copy_with, obs_array
 
 __all__ = ["ProMP"]
 
@@ -326,12 +326,7 @@ class ProMP(Primitive):
         return self._with(duration_=duration, dt_=self.dt_ * duration / self.duration_)
 
     def _with(self, **learned: Any) -> ProMP:
-        new = object.__new__(type(self))          # same hyper-parameters (already checked)
-        new.__dict__.update(self.__dict__)
-        for name, value in learned.items():
-            setattr(new, name, value)
-        new.weights_ = np.empty((0, self.mean_w_.size))
-        return new
+        return copy_with(self, learned)
 
     # ------------------------------------------------------------ likelihood
     def log_likelihood(self, traj: Trajectory) -> float:
