@@ -8,10 +8,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.limits import CHECK_RTOL, check_limits_argument, refuse_outside
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
 
-__all__ = ["check_demos", "check_phase_times", "check_prior", "obs_array", "copy_with"]
+__all__ = ["check_demos", "check_phase_times", "check_prior", "obs_array", "copy_with",
+           "stretched_samples"]
 
 _TIME_TOL = 1e-9
 
@@ -97,3 +99,32 @@ def copy_with(prim: Any, learned: dict[str, Any]) -> Any:
     new.__dict__.update(learned)
     new.weights_ = np.empty((0, prim.mean_w_.size))
     return new
+
+
+def stretched_samples(generate: Any, step: Any, limits: Any, policy: str, what: str,
+                      max_rounds: int = 8) -> tuple[np.ndarray, float]:
+    """Samples ``generate(k)`` (n, T, D), sampled every ``step(k)`` s, within ``limits``.
+
+    All samples share one time grid, so they get one common stretch ``k >= 1`` (the worst
+    member's, :meth:`motorbase.Limits.check_batch`), grown by ``1 + 10^(r - 5)`` in round
+    ``r`` until every member passes (as :func:`motorbase.core.limits.time_scaled`). A
+    workspace violation, or any violation with ``policy="raise"``, raises
+    :class:`~motorbase.errors.InfeasibleMovementError` naming the worst member.
+    """
+    if policy not in ("scale", "raise"):
+        raise ParameterError(f"policy must be 'scale' or 'raise', got {policy!r}")
+    limits = check_limits_argument(limits)
+    y = generate(1.0)
+    if limits is None:
+        return y, 1.0
+    k = 1.0
+    for round_ in range(max_rounds + 1):
+        steps = np.full(y.shape[0], float(step(k)))
+        factors, excess = limits.check_batch(y, steps)
+        if not (np.any(excess > 0) or np.any(factors > 1.0 + CHECK_RTOL)):
+            return y, k
+        if policy == "raise" or round_ == max_rounds or np.any(excess > 0):
+            refuse_outside(limits, y, steps, what, factors, excess)
+        k *= float(factors.max()) * (1.0 + 10.0 ** (round_ - 5))
+        y = generate(k)
+    return y, k   # pragma: no cover - the loop returns or raises

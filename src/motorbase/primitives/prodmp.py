@@ -38,9 +38,10 @@ from ..core.lti import HOLDS
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
-from ._base import Primitive, as_positive, as_vector
+from ..core.limits import Limits
+from ._base import Primitive, as_positive, as_vector, within_limits
 from ._gaussian import condition_on_observations, fit_weight_gaussian, sample_gaussian
-from ._promp_checks import check_demos, check_phase_times, check_prior, copy_with
+from ._promp_checks import check_demos, check_phase_times, check_prior, copy_with, stretched_samples
 from .dmp import DMP
 
 __all__ = ["ProDMP"]
@@ -182,7 +183,8 @@ class ProDMP(Primitive):
 
     # ------------------------------------------------------------- execution
     def rollout(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
-                tau: float | None = None, dt: float | None = None) -> Trajectory:
+                tau: float | None = None, dt: float | None = None,
+                limits: Limits | None = None, policy: str = "scale") -> Trajectory:
         """Mean trajectory from the start state ``(t0_, y0, yd0)`` to ``tau`` (matrix products).
 
         Parameters
@@ -191,33 +193,53 @@ class ProDMP(Primitive):
             Start position and velocity (units/s) at ``t0_``; default the stored start.
         tau, dt : float, optional
             Temporal scaling (= duration, s) and step (s); default the demonstrations'.
+        limits : Limits, optional
+            If the mean breaks a derivative bound, ``tau`` grows by the smallest ``k`` that
+            brings it within (``meta["time_scale"] = k``; a given start state is kept, the
+            default one is the demonstrations' scaled by ``tau_ / tau``); ``policy="raise"``
+            refuses instead (:class:`~motorbase.errors.InfeasibleMovementError`).
         """
         tau = self.tau_ if tau is None else as_positive(tau, "tau")
-        t, basis, free = self.state_basis(tau, dt)
-        start = self._start(y0, yd0, tau)
-        x = np.einsum("tcm,dm->tcd", basis, self._weights()) + np.einsum("tcs,sd->tcd", free, start)
-        return Trajectory(t, x[:, 0], x[:, 1] / tau, meta={"primitive": "ProDMP"})
+
+        def make(k: float) -> Trajectory:
+            t, basis, free = self.state_basis(k * tau, dt)
+            start = self._start(y0, yd0, k * tau)
+            x = (np.einsum("tcm,dm->tcd", basis, self._weights())
+                 + np.einsum("tcs,sd->tcd", free, start))
+            return Trajectory(t, x[:, 0], x[:, 1] / (k * tau), meta={"primitive": "ProDMP"})
+
+        return within_limits(self, make(1.0), limits, policy, make)
 
     def sample(self, n: int = 1, seed: int | np.random.Generator | None = None,
                y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
                tau: float | None = None, dt: float | None = None,
-               velocities: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+               velocities: bool = False, limits: Limits | None = None,
+               policy: str = "scale") -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """``n`` sampled rollouts from the start state, shape (n, T, D) (one matrix product).
 
-        With ``velocities=True`` also their velocities (n, T, D) in units/s.
+        With ``velocities=True`` also their velocities (n, T, D) in units/s. With ``limits``
+        all samples share one stretch of ``tau`` (the worst member's, found as for
+        :meth:`rollout`); the stretched ``tau`` is ``T`` samples of ``dt`` long.
         """
         tau = self.tau_ if tau is None else as_positive(tau, "tau")
-        _t, basis, free = self.state_basis(tau, dt)
-        start = self._start(y0, yd0, tau)
         w = sample_gaussian(self.mean_w_, self.cov_w_, n, seed).reshape(-1, self.n_dims_,
                                                                        self.n_basis + 1)
-        comps = (0, 1) if velocities else (0,)
-        out = []
-        for c in comps:
-            x = np.einsum("tm,sdm->std", basis[:, c], w, optimize=True)
-            x += (free[:, c] @ start)[None]
-            out.append(x if c == 0 else x / tau)
-        return (out[0], out[1]) if velocities else out[0]
+        found = {}
+
+        def make(k: float) -> np.ndarray:
+            _t, basis, free = self.state_basis(k * tau, dt)
+            start = self._start(y0, yd0, k * tau)
+            found.clear()                       # keep only the latest round's arrays
+            found[k] = []
+            for c in ((0, 1) if velocities else (0,)):
+                x = np.einsum("tm,sdm->std", basis[:, c], w, optimize=True)
+                x += (free[:, c] @ start)[None]
+                found[k].append(x if c == 0 else x / (k * tau))
+            return found[k][0]
+
+        step = self.dt_ if dt is None else as_positive(dt, "dt")
+        _y, k = stretched_samples(make, lambda k: step, limits, policy, "ProDMP sample")
+        return tuple(found[k]) if velocities else found[k][0]
 
     def replan(self, t: float, y: ArrayLike, yd: ArrayLike, tau: float | None = None) -> ProDMP:
         """The same distribution restarted from the state ``(y, yd)`` at time ``t`` (s).

@@ -33,7 +33,8 @@ from ..core.basis import WIDTH_RULES, GaussianBasis, widths_from_centers
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
-from ._base import Primitive, as_positive
+from ..core.limits import Limits
+from ._base import Primitive, as_positive, within_limits
 from ._fitting import ridge_factor, solve_factored
 from ._gaussian import (
     condition_per_dimension,
@@ -41,7 +42,8 @@ from ._gaussian import (
     gaussian_log_likelihood,
     sample_gaussian,
 )
-from ._promp_checks import check_demos, check_phase_times, check_prior, copy_with, obs_array
+from ._promp_checks import (check_demos, check_phase_times, check_prior, copy_with, obs_array,
+                            stretched_samples)
 
 __all__ = ["ProMP"]
 
@@ -203,13 +205,24 @@ class ProMP(Primitive):
         w = self._mean_weights()
         return Trajectory(t, phi @ w, dphi @ w / duration, meta={"primitive": "ProMP"})
 
-    def rollout(self, tau: float | None = None, dt: float | None = None) -> Trajectory:
-        """The mean trajectory over duration ``tau`` (s) sampled every ``dt`` (s)."""
+    def rollout(self, tau: float | None = None, dt: float | None = None,
+                limits: Limits | None = None, policy: str = "scale") -> Trajectory:
+        """The mean trajectory over duration ``tau`` (s) sampled every ``dt`` (s).
+
+        With ``limits`` (:class:`motorbase.Limits`) a mean that is too fast is slowed down:
+        the duration grows by the smallest ``k`` that brings it within them
+        (``meta["time_scale"] = k``), or ``policy="raise"`` refuses it
+        (:class:`~motorbase.errors.InfeasibleMovementError`, also for workspace violations).
+        """
         self._check_fitted()
         tau = self.duration_ if tau is None else as_positive(tau, "tau")
         dt = self.dt_ if dt is None else as_positive(dt, "dt")
-        n = int(np.floor(tau / dt + 1e-9)) + 1
-        return self.mean_trajectory(np.minimum(dt * np.arange(n), tau), tau)
+
+        def make(k: float) -> Trajectory:
+            n = int(np.floor(k * tau / dt + 1e-9)) + 1
+            return self.mean_trajectory(np.minimum(dt * np.arange(n), k * tau), k * tau)
+
+        return within_limits(self, make(1.0), limits, policy, make)
 
     def cov_trajectory(self, t: ArrayLike | None = None, duration: float | None = None,
                        n_points: int | None = None, noise: bool = True) -> np.ndarray:
@@ -240,16 +253,30 @@ class ProMP(Primitive):
 
     def sample(self, n: int = 1, seed: int | np.random.Generator | None = None,
                t: ArrayLike | None = None, duration: float | None = None,
-               n_points: int | None = None) -> np.ndarray:
+               n_points: int | None = None, limits: Limits | None = None,
+               policy: str = "scale", return_duration: bool = False):
         """Draw ``n`` trajectories ``Psi^T w``, ``w ~ N(mu_w, Sigma_w)``; shape (n, T, D).
 
         All draws come from one batch of normals and one matrix product (no observation
-        noise is added: the samples are smooth movements).
+        noise is added: the samples are smooth movements). With ``limits`` (evenly spaced
+        samples only) every draw is checked; if one is too fast, all are stretched by the
+        same factor ``k`` (the same ``T`` samples over ``k`` x the duration) -- or refused with
+        ``policy="raise"``. ``return_duration``: also return the duration used (s).
         """
         t, duration = self._grid(t, duration, n_points)
         phi = self.basis_functions(t / duration)[0]
-        w = sample_gaussian(self.mean_w_, self.cov_w_, n, seed)
-        return np.einsum("tn,sdn->std", phi, w.reshape(-1, self.n_dims_, self.n_basis), optimize=True)
+        w = sample_gaussian(self.mean_w_, self.cov_w_, n, seed).reshape(-1, self.n_dims_,
+                                                                       self.n_basis)
+        y = np.einsum("tn,sdn->std", phi, w, optimize=True)
+        if limits is not None:
+            steps = np.diff(t)
+            if not np.allclose(steps, steps[0], rtol=1e-9, atol=0.0):
+                raise ParameterError("limits need evenly spaced sample times t")
+            # the same phases over k x the duration: positions unchanged, derivatives / k^p
+            y, k = stretched_samples(lambda k: y, lambda k: k * steps[0], limits, policy,
+                                     "ProMP sample")
+            duration *= k
+        return (y, duration) if return_duration else y
 
     # ----------------------------------------------------------- conditioning
     def observation_design(self, t: ArrayLike, derivative: int = 0,
