@@ -27,6 +27,7 @@ SCENARIOS: dict[str, str] = {
     "discovery": "motorbase.scenarios.discovery",
     "handover": "motorbase.scenarios.handover",
     "gait": "motorbase.scenarios.gait",
+    "promp": "motorbase.scenarios.promp",
 }
 
 __all__ = ["SCENARIOS", "ScenarioResult", "Target", "TargetOutcome", "evaluate_targets", "ProgressCallback", "run_scenario", "get_scenario",
