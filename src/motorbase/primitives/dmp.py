@@ -381,7 +381,8 @@ class DMP(SpringDamperPrimitive):
 
     def rollout_batch(self, goals: ArrayLike | None = None, y0s: ArrayLike | None = None,
                       yd0s: ArrayLike | None = None, taus: ArrayLike | None = None,
-                      dt: float | None = None, duration: float | None = None) -> np.ndarray:
+                      dt: float | None = None, duration: float | None = None,
+                      weights: ArrayLike | None = None) -> np.ndarray:
         """Roll out a batch of goals / starts / time scalings at once (no Python loop).
 
         Parameters
@@ -396,6 +397,10 @@ class DMP(SpringDamperPrimitive):
             ``t = k dt tau_b / tau_`` so every member has the same number of samples.
         duration : float, optional
             Duration for ``tau = tau_`` (s); scaled like ``dt``.
+        weights : array-like, shape (B, D, N), optional
+            Per-member forcing weights (member b, dimension d: ``weights[b, d]`` replaces
+            ``weights_[:, d]``), e.g. the samples of a policy search
+            (:mod:`motorbase.learning`); default: the learned ``weights_`` for every member.
 
         Returns
         -------
@@ -405,10 +410,15 @@ class DMP(SpringDamperPrimitive):
         Notes
         -----
         The discrete rollout is affine in ``(y0, z0, g, s)`` (``s`` the forcing scale), so
-        every member is a superposition of a handful of responses computed once.
+        every member is a superposition of a handful of responses computed once. It is also
+        linear in the weights, ``y_d = y_free,d + s_d R w_d`` with ``R`` (T, N) the exact
+        position responses to the basis inputs (the design of the ``"positions"`` fit), so
+        ``weights=`` costs one (B, N) x (N, T) product per dimension.
         """
         self._check_fitted()
         n_dims = self.n_dims_
+        if weights is not None:
+            return self._rollout_weights_batch(weights, goals, y0s, yd0s, taus, dt, duration)
         given = [np.asarray(a, dtype=float) for a in (goals, y0s, yd0s) if a is not None]
         if taus is not None:
             taus_arr = np.asarray(taus, dtype=float).ravel()
@@ -462,6 +472,35 @@ class DMP(SpringDamperPrimitive):
             responses = np.stack([powers[:, 0], powers[:, 1], r_const, r_forcing[:, d], r_x])
             out[:, :, d] = coef[:, d, :] @ responses
         return out
+
+    def _rollout_weights_batch(self, weights, goals, y0s, yd0s, taus, dt, duration) -> np.ndarray:
+        """``rollout_batch(weights=(B, D, N))``: free responses plus ``s_d R w_d`` per dimension."""
+        w = np.asarray(weights, dtype=float)
+        n_dims = self.n_dims_
+        if w.ndim != 3 or w.shape[1:] != (n_dims, self.n_basis) or w.shape[0] < 1:
+            raise ParameterError(f"weights must have shape (B, {n_dims}, {self.n_basis}) "
+                                 f"(member, dimension, basis), got {w.shape}")
+        if not np.all(np.isfinite(w)):
+            raise ParameterError("weights contains non-finite values")
+        batch = w.shape[0]
+        if taus is None:
+            taus = np.full(batch, self.tau_)
+        if np.size(taus) != batch:
+            raise ParameterError(f"taus must have shape ({batch},) like weights' members, "
+                                 f"got {np.shape(taus)}")
+        free = self.rollout_batch(goals, y0s, yd0s, taus, dt, duration)   # learned weights
+        n = free.shape[1]
+        dt = self.dt_ if dt is None else as_positive(dt, "dt")
+        t = dt * np.arange(n)
+        responses = self._position_design(t, self.tau_, dt)[0]               # (T, N)
+        g = self.goal_ if goals is None else np.asarray(goals, dtype=float)
+        y0 = self.y0_ if y0s is None else np.asarray(y0s, dtype=float)
+        s = np.broadcast_to(self._scale(np.broadcast_to(y0, (batch, n_dims)),
+                                        np.broadcast_to(g, (batch, n_dims))), (batch, n_dims))
+        delta = (w - self.weights_.T[None]) * s[:, :, None]                  # (B, D, N)
+        for d in range(n_dims):                                              # loop over D
+            free[:, :, d] += delta[:, d, :] @ responses.T
+        return free
 
     def runner(self, y0: ArrayLike | None = None, goal: ArrayLike | None = None,
                dt: float | None = None, yd0: ArrayLike | None = None,

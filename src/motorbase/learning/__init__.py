@@ -1,0 +1,17 @@
+"""Policy improvement from a cost: PI-BB (default), cross-entropy method, CMA-ES.
+
+``improve(primitive, cost, method="pibb", ...)`` searches the primitive's policy parameters
+(:class:`PolicyParameters`: its weights, optionally goal and tau) for a lower ``cost(t, y)``;
+the tasks in :mod:`motorbase.learning.tasks` are such costs. See ``docs/learning.md``.
+"""
+
+from .executors import executor_name, map_ordered
+from .improve import CostFailureWarning, History, evaluate_costs, improve, rollout_samples
+from .params import ParameterBlock, PolicyParameters
+from .tasks import BallInCupTask, Box, ObstacleTask, ShapeViaPointTask, Sphere, ViaPointTask
+from .updaters import CMAES, METHODS, PIBB, CrossEntropy, Updater, make_updater, pibb_weights
+
+__all__ = ["improve", "History", "CostFailureWarning", "rollout_samples", "evaluate_costs",
+           "PolicyParameters", "ParameterBlock", "Updater", "PIBB", "CrossEntropy", "CMAES",
+           "METHODS", "make_updater", "pibb_weights", "map_ordered", "executor_name",
+           "ViaPointTask", "ObstacleTask", "Sphere", "Box", "ShapeViaPointTask", "BallInCupTask"]
