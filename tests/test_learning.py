@@ -8,15 +8,23 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 import pytest
+from conftest import make_demo, min_jerk
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import make_demo, min_jerk
 from motorbase import DMP, CartesianDMP, ModifiedDMP, QuaternionDMP, RhythmicDMP, Trajectory
 from motorbase.errors import NotFittedError, ParameterError, SerializationError
-from motorbase.learning import (CostFailureWarning, History, PolicyParameters, ViaPointTask,
-                                evaluate_costs, improve, map_ordered, pibb_weights,
-                                rollout_samples)
+from motorbase.learning import (
+    CostFailureWarning,
+    History,
+    PolicyParameters,
+    ViaPointTask,
+    evaluate_costs,
+    improve,
+    map_ordered,
+    pibb_weights,
+    rollout_samples,
+)
 from motorbase.learning.updaters import PIBB, CrossEntropy, bound_covariance, make_updater
 
 
@@ -254,7 +262,7 @@ class _FlakyCost:
 
 def test_failed_costs_are_recorded_worst_and_never_nan():
     with pytest.warns(CostFailureWarning, match="counts as the worst of its batch"):
-        best, hist = improve(viapoint_dmp(), _FlakyCost(), n_updates=6, n_samples=10,
+        _, hist = improve(viapoint_dmp(), _FlakyCost(), n_updates=6, n_samples=10,
                              sigma=300.0, seed=0)
     assert hist.failures and {"update", "sample", "error"} <= set(hist.failures[0])
     errors = {f["error"] for f in hist.failures}

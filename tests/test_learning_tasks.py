@@ -4,12 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import min_jerk
+
 from motorbase import DMP, Trajectory
 from motorbase.errors import ParameterError
-from motorbase.learning import (Box, ObstacleTask, PolicyParameters, ShapeViaPointTask, Sphere,
-                                ViaPointTask, improve, rollout_samples)
+from motorbase.learning import (
+    Box,
+    ObstacleTask,
+    PolicyParameters,
+    ShapeViaPointTask,
+    Sphere,
+    ViaPointTask,
+    improve,
+    rollout_samples,
+)
 
 
 def test_viapoint_cost_on_a_straight_line_equals_the_formula():
@@ -80,8 +88,8 @@ def test_shape_task_keeps_a_reference_and_passes_a_new_viapoint():
 # --------------------------------------------------------------------- ball in cup
 mujoco = pytest.importorskip("mujoco", reason="ball-in-cup needs the 'sim' extra")
 
-from motorbase.learning import BallInCupTask  # noqa: E402
-from motorbase.sim.ball_in_cup import CUP, simulate_ball_in_cup  # noqa: E402
+from motorbase.learning import BallInCupTask
+from motorbase.sim.ball_in_cup import CUP, simulate_ball_in_cup
 
 
 def ball_in_cup_demo() -> DMP:
@@ -112,7 +120,7 @@ def test_ball_in_cup_learned_from_a_demonstration_that_misses():
     task = BallInCupTask()
     demo = dmp.rollout(duration=2.0)
     assert not task.success(demo.t, demo.y)
-    best, hist = improve(dmp, task, n_updates=12, n_samples=10, sigma=100.0, seed=1,
+    _, hist = improve(dmp, task, n_updates=12, n_samples=10, sigma=100.0, seed=1,
                          duration=2.0, updater_options={"covariance": "decay", "decay": 0.85})
     t, ys = rollout_samples(PolicyParameters(dmp), hist.means, duration=2.0)
     ok = task.success(t, ys)

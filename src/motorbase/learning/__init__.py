@@ -11,7 +11,27 @@ from .params import ParameterBlock, PolicyParameters
 from .tasks import BallInCupTask, Box, ObstacleTask, ShapeViaPointTask, Sphere, ViaPointTask
 from .updaters import CMAES, METHODS, PIBB, CrossEntropy, Updater, make_updater, pibb_weights
 
-__all__ = ["improve", "History", "CostFailureWarning", "rollout_samples", "evaluate_costs",
-           "PolicyParameters", "ParameterBlock", "Updater", "PIBB", "CrossEntropy", "CMAES",
-           "METHODS", "make_updater", "pibb_weights", "map_ordered", "executor_name",
-           "ViaPointTask", "ObstacleTask", "Sphere", "Box", "ShapeViaPointTask", "BallInCupTask"]
+__all__ = [
+           "CMAES",
+           "METHODS",
+           "PIBB",
+           "BallInCupTask",
+           "Box",
+           "CostFailureWarning",
+           "CrossEntropy",
+           "History",
+           "ObstacleTask",
+           "ParameterBlock",
+           "PolicyParameters",
+           "ShapeViaPointTask",
+           "Sphere",
+           "Updater",
+           "ViaPointTask",
+           "evaluate_costs",
+           "executor_name",
+           "improve",
+           "make_updater",
+           "map_ordered",
+           "pibb_weights",
+           "rollout_samples",
+]

@@ -23,7 +23,7 @@ from typing import Any
 
 from ..errors import ParameterError
 
-__all__ = ["map_ordered", "executor_name"]
+__all__ = ["executor_name", "map_ordered"]
 
 
 def executor_name(executor: Any) -> str:

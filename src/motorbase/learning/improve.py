@@ -37,8 +37,14 @@ from .executors import executor_name, map_ordered
 from .params import PolicyParameters
 from .updaters import Updater, make_updater
 
-__all__ = ["improve", "History", "CostFailureWarning", "rollout_samples", "evaluate_costs",
-           "HISTORY_FORMAT"]
+__all__ = [
+    "HISTORY_FORMAT",
+    "CostFailureWarning",
+    "History",
+    "evaluate_costs",
+    "improve",
+    "rollout_samples",
+]
 
 HISTORY_FORMAT = "motorbase.learning.history"
 _N_CHUNKS = 8
@@ -99,7 +105,7 @@ class History:
         return out
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "History":
+    def from_dict(cls, data: dict[str, Any]) -> History:
         """Inverse of :meth:`to_dict`."""
         if not isinstance(data, dict) or data.get("format") != HISTORY_FORMAT:
             raise SerializationError(f"not a {HISTORY_FORMAT} document")
@@ -112,7 +118,7 @@ class History:
         return write_json_atomic(path, self.to_dict())
 
     @classmethod
-    def load(cls, path: str | Path) -> "History":
+    def load(cls, path: str | Path) -> History:
         """Read a file written by :meth:`save`."""
         return cls.from_dict(read_json(path))
 

@@ -28,10 +28,17 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import NotFittedError, ParameterError
-from ..primitives import (DMP, CartesianDMP, ModifiedDMP, PeriodicCartesianDMP, QuaternionDMP,
-                          RhythmicDMP, TransientRhythmicDMP)
+from ..primitives import (
+    DMP,
+    CartesianDMP,
+    ModifiedDMP,
+    PeriodicCartesianDMP,
+    QuaternionDMP,
+    RhythmicDMP,
+    TransientRhythmicDMP,
+)
 
-__all__ = ["PolicyParameters", "ParameterBlock"]
+__all__ = ["ParameterBlock", "PolicyParameters"]
 
 _VECTOR_GOAL = (DMP, ModifiedDMP, RhythmicDMP, TransientRhythmicDMP)
 _SCALAR_TAU = (DMP, ModifiedDMP, RhythmicDMP, TransientRhythmicDMP, QuaternionDMP)

@@ -35,8 +35,15 @@ import numpy as np
 
 from ..errors import MissingExtraError, ParameterError
 
-__all__ = ["Updater", "PIBB", "CrossEntropy", "CMAES", "pibb_weights", "make_updater",
-           "METHODS"]
+__all__ = [
+    "CMAES",
+    "METHODS",
+    "PIBB",
+    "CrossEntropy",
+    "Updater",
+    "make_updater",
+    "pibb_weights",
+]
 
 METHODS = ("pibb", "cem", "cmaes")
 

@@ -31,12 +31,20 @@ import numpy as np
 from .. import viz
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
-from ..learning import (BallInCupTask, ObstacleTask, PolicyParameters, ShapeViaPointTask,
-                        Sphere, ViaPointTask, improve, rollout_samples)
+from ..learning import (
+    BallInCupTask,
+    ObstacleTask,
+    PolicyParameters,
+    ShapeViaPointTask,
+    Sphere,
+    ViaPointTask,
+    improve,
+    rollout_samples,
+)
 from ..primitives import DMP
 from ._base import ProgressCallback, ScenarioResult, Target, merge_config
 
-__all__ = ["run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "TARGETS", "make_task"]
+__all__ = ["DEFAULT_CONFIG", "SMALL_CONFIG", "TARGETS", "TITLE", "make_task", "run"]
 
 TITLE = "Policy improvement: PI-BB / CEM / CMA-ES from via-points to MuJoCo ball-in-cup"
 

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike
 from ..errors import ParameterError
 from .mujoco_arms import import_mujoco
 
-__all__ = ["ball_in_cup_xml", "simulate_ball_in_cup", "ball_in_cup_success", "CUP"]
+__all__ = ["CUP", "ball_in_cup_success", "ball_in_cup_xml", "simulate_ball_in_cup"]
 
 CUP = {"inner": 0.06, "height": 0.09, "wall": 0.006, "string": 0.30, "ball_radius": 0.015,
        "timestep": 0.002}
@@ -118,7 +118,7 @@ def simulate_ball_in_cup(references: ArrayLike, dt: float, string: float = CUP["
         raise ParameterError(f"references must have shape (K, T, 2) (cup x, z in m), got {refs.shape}")
     if not np.all(np.isfinite(refs)):
         raise ParameterError("references contain non-finite values")
-    substeps = int(round(dt / timestep))
+    substeps = round(dt / timestep)
     if substeps < 1 or abs(substeps * timestep - dt) > 1e-9 * dt:
         raise ParameterError(f"dt = {dt} s must be a multiple of the physics step {timestep} s")
     mujoco, model = _model(string, timestep)
@@ -127,7 +127,7 @@ def simulate_ball_in_cup(references: ArrayLike, dt: float, string: float = CUP["
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state0 = np.empty(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data, state0, spec)
-    k, n = refs.shape[:2]
+    k = refs.shape[0]
     controls = np.repeat(refs[:, 1:], substeps, axis=1)                 # hold each reference
     states, _ = rollout.rollout(model, data, np.tile(state0, (k, 1)), controls)
     qpos = states[:, substeps - 1::substeps, 1:1 + model.nq]           # after each dt

@@ -13,4 +13,4 @@ from .obstacle import Box, ObstacleTask, Sphere
 from .shape import ShapeViaPointTask
 from .viapoint import ViaPointTask
 
-__all__ = ["ViaPointTask", "ObstacleTask", "Sphere", "Box", "ShapeViaPointTask", "BallInCupTask"]
+__all__ = ["BallInCupTask", "Box", "ObstacleTask", "ShapeViaPointTask", "Sphere", "ViaPointTask"]

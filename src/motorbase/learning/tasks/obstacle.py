@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike
 
 from ...errors import ParameterError
 
-__all__ = ["ObstacleTask", "Sphere", "Box"]
+__all__ = ["Box", "ObstacleTask", "Sphere"]
 
 
 @dataclass(frozen=True)
