@@ -411,7 +411,8 @@ class DMP(SpringDamperPrimitive):
                       yd0s: ArrayLike | None = None, taus: ArrayLike | None = None,
                       dt: float | None = None, duration: float | None = None,
                       limits: Limits | None = None, policy: str = "scale",
-                      return_taus: bool = False) -> np.ndarray:
+                      return_taus: bool = False,
+                      weights: ArrayLike | None = None) -> np.ndarray:
         """Roll out a batch of goals / starts / time scalings at once (no Python loop).
 
         Parameters
@@ -434,6 +435,12 @@ class DMP(SpringDamperPrimitive):
         policy : {"scale", "raise"}
         return_taus : bool
             Also return the taus used, shape (B,) (with ``limits`` they may have grown).
+        weights : array-like, shape (B, D, N), optional
+            Per-member forcing weights (member b, dimension d: ``weights[b, d]`` replaces
+            ``weights_[:, d]``), e.g. the samples of a policy search
+            (:mod:`motorbase.learning`); default: the learned ``weights_`` for every member.
+            Not combined with ``limits`` (samples are scored, not executed; check the
+            improved primitive's rollout with ``limits``).
 
         Returns
         -------
@@ -443,10 +450,19 @@ class DMP(SpringDamperPrimitive):
         Notes
         -----
         The discrete rollout is affine in ``(y0, z0, g, s)`` (``s`` the forcing scale), so
-        every member is a superposition of a handful of responses computed once.
+        every member is a superposition of a handful of responses computed once. It is also
+        linear in the weights, ``y_d = y_free,d + s_d R w_d`` with ``R`` (T, N) the exact
+        position responses to the basis inputs (the design of the ``"positions"`` fit), so
+        ``weights=`` costs one (B, N) x (N, T) product per dimension.
         """
         self._check_fitted()
         n_dims = self.n_dims_
+        if weights is not None:
+            if limits is not None or return_taus:
+                raise ParameterError("rollout_batch: weights= is not combined with limits= / "
+                                     "return_taus (sampled rollouts are scored, not executed); "
+                                     "check the improved primitive's rollout with limits=")
+            return self._rollout_weights_batch(weights, goals, y0s, yd0s, taus, dt, duration)
         given = [np.asarray(a, dtype=float) for a in (goals, y0s, yd0s) if a is not None]
         if taus is not None:
             taus_arr = np.asarray(taus, dtype=float).ravel()
@@ -504,6 +520,35 @@ class DMP(SpringDamperPrimitive):
         return batch_within_limits(self, out, taus_arr, dt, limits, policy, lambda tt, k: (
             self.rollout_batch(goals, y0s, None if yd0s is None else yd0 / k[:, None], tt, dt,
                                duration)), return_taus)
+
+    def _rollout_weights_batch(self, weights, goals, y0s, yd0s, taus, dt, duration) -> np.ndarray:
+        """``rollout_batch(weights=(B, D, N))``: free responses plus ``s_d R w_d`` per dimension."""
+        w = np.asarray(weights, dtype=float)
+        n_dims = self.n_dims_
+        if w.ndim != 3 or w.shape[1:] != (n_dims, self.n_basis) or w.shape[0] < 1:
+            raise ParameterError(f"weights must have shape (B, {n_dims}, {self.n_basis}) "
+                                 f"(member, dimension, basis), got {w.shape}")
+        if not np.all(np.isfinite(w)):
+            raise ParameterError("weights contains non-finite values")
+        batch = w.shape[0]
+        if taus is None:
+            taus = np.full(batch, self.tau_)
+        if np.size(taus) != batch:
+            raise ParameterError(f"taus must have shape ({batch},) like weights' members, "
+                                 f"got {np.shape(taus)}")
+        free = self.rollout_batch(goals, y0s, yd0s, taus, dt, duration)   # learned weights
+        n = free.shape[1]
+        dt = self.dt_ if dt is None else as_positive(dt, "dt")
+        t = dt * np.arange(n)
+        responses = self._position_design(t, self.tau_, dt)[0]               # (T, N)
+        g = self.goal_ if goals is None else np.asarray(goals, dtype=float)
+        y0 = self.y0_ if y0s is None else np.asarray(y0s, dtype=float)
+        s = np.broadcast_to(self._scale(np.broadcast_to(y0, (batch, n_dims)),
+                                        np.broadcast_to(g, (batch, n_dims))), (batch, n_dims))
+        delta = (w - self.weights_.T[None]) * s[:, :, None]                  # (B, D, N)
+        for d in range(n_dims):                                              # loop over D
+            free[:, :, d] += delta[:, d, :] @ responses.T
+        return free
 
     def runner(self, y0: ArrayLike | None = None, goal: ArrayLike | None = None,
                dt: float | None = None, yd0: ArrayLike | None = None,

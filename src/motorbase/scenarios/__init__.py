@@ -28,6 +28,7 @@ SCENARIOS: dict[str, str] = {
     "handover": "motorbase.scenarios.handover",
     "gait": "motorbase.scenarios.gait",
     "promp": "motorbase.scenarios.promp",
+    "policy": "motorbase.scenarios.policy",
 }
 
 __all__ = ["SCENARIOS", "ScenarioResult", "Target", "TargetOutcome", "evaluate_targets", "ProgressCallback", "run_scenario", "get_scenario",
