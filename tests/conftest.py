@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import os
 
 import numpy as np
@@ -45,3 +46,67 @@ def demo3() -> Trajectory:
 def minjerk1() -> Trajectory:
     t = np.linspace(0.0, 1.0, 1001)
     return Trajectory(t, min_jerk(t)[:, None])
+
+
+# ------------------------------------------------------------- external services
+# Tests that need a server (PostgreSQL here; DDS for others) carry ``@pytest.mark.service``.
+# Locally they skip, with the reason, when the service cannot be started. In CI (the
+# environment variable CI is set) such a skip is turned into a failure, so a CI run that
+# silently lost its PostgreSQL (or DDS) tests cannot pass.
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "service: needs an external service (e.g. a local PostgreSQL server); "
+        "skipped locally when it is unavailable, a failure in CI")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    report = outcome.get_result()
+    if report.skipped and os.environ.get("CI") and item.get_closest_marker("service"):
+        reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else report.longrepr
+        report.outcome = "failed"
+        report.longrepr = (f"service test skipped in CI (CI={os.environ['CI']!r}): {reason}; "
+                           "CI must provide the service")
+
+
+@pytest.fixture(scope="session")
+def postgres_server():
+    """A throw-away PostgreSQL server (initdb + pg_ctl on 127.0.0.1, as user postgres)."""
+    import shutil
+    import tempfile
+
+    from motorbase.database.pgserver import LocalPostgres, find_postgres_bin
+    from motorbase.errors import ServiceError
+
+    pytest.importorskip("psycopg", reason="psycopg (extra motorbase[fleet]) is not installed")
+    if find_postgres_bin() is None:
+        pytest.skip("PostgreSQL server binaries (initdb, pg_ctl) not found on PATH or in "
+                    "/usr/lib/postgresql/*/bin; install with 'apt-get install -y postgresql'")
+    folder = tempfile.mkdtemp(prefix="motorbase-pg-")
+    server = LocalPostgres(folder, durable=False)
+    try:
+        server.start()
+    except ServiceError as exc:
+        shutil.rmtree(folder, ignore_errors=True)
+        pytest.skip(f"could not start a local PostgreSQL server: {exc}")
+    yield server
+    server.stop()
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+_DATABASES = itertools.count()
+
+
+@pytest.fixture
+def postgres_url(postgres_server):
+    """URL of a fresh, empty database on the session's PostgreSQL server."""
+    return postgres_server.create_database(f"test_{os.getpid()}_{next(_DATABASES)}")
+
+
+@pytest.fixture(params=["sqlite", pytest.param("postgresql", marks=pytest.mark.service)])
+def store_url(request, tmp_path) -> str:
+    """A location for a new motion store, once per backend: an SQLite file, a PostgreSQL URL."""
+    if request.param == "sqlite":
+        return str(tmp_path / "motion.db")
+    return request.getfixturevalue("postgres_url")

@@ -261,23 +261,22 @@ def test_nan_file_leaves_the_store_unchanged(built, reaching, tmp_path):
 
 
 def test_write_failing_half_way_rolls_the_import_back(built, reaching, monkeypatch):
-    """A crash after some clips were written (here: the 3rd add_clip) leaves no partial import."""
+    """A crash after some clips were written (here: after 2 of 4) leaves no partial import."""
+    from motorbase.database._backends import SQLiteBackend
     from motorbase.errors import SerializationError
 
     db, _ = built
     files, _ = reaching
-    original, calls = MotionStore.add_clip, []
+    original, calls = SQLiteBackend.insert_clips, []
 
-    def failing(self, *args, **kwargs):
-        calls.append(1)
-        if len(calls) == 3:
-            raise SerializationError("disk full (simulated)")
-        return original(self, *args, **kwargs)
+    def failing(self, clips, frames):
+        calls.append(original(self, clips[:2], frames[:2]))   # two clips are written ...
+        raise SerializationError("disk full (simulated)")     # ... then the disk is full
 
     before = _snapshot(db)
-    monkeypatch.setattr(MotionStore, "add_clip", failing)
+    monkeypatch.setattr(SQLiteBackend, "insert_clips", failing)
     assert_error(invoke("db", "import", *files[:4], "--db", db), "disk full")
-    assert len(calls) == 3
+    assert len(calls) == 1 and len(calls[0]) == 2
     monkeypatch.undo()
     assert _snapshot(db) == before
 

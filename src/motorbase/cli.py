@@ -318,7 +318,8 @@ def _find_benchmark() -> Path | None:
 
 @app.command()
 def recognize(
-    db: Annotated[Path, typer.Option("--db", help="motion store with paired recordings")],
+    db: Annotated[str, typer.Option("--db", help="motion store with paired recordings "
+                                              "(SQLite file or postgresql:// URL)")],
     stream: Annotated[Path, typer.Option("--stream", help="passer observations (.npz/.csv)")],
     index: Annotated[str, typer.Option(help="name of the paired index in the store")] = "handover",
     build: Annotated[bool, typer.Option(help="build and save the index if it is missing")] = False,

@@ -35,14 +35,19 @@ db_app = typer.Typer(name="db", no_args_is_help=True,
                      help="The motion database: import recordings, build the tree and graphs, "
                           "search new movements, generalise over task queries.")
 
-_DbOption = Annotated[Path, typer.Option("--db", help="store file (SQLite)")]
+_DbOption = Annotated[str, typer.Option(
+    "--db", help="store: SQLite file, or postgresql://user@host:port/database")]
 _OUT_SUFFIXES = (".csv", ".npz")
 
 
-def _open_store(path: Path, readonly: bool = False):
+def _open_store(location: str, readonly: bool = False):
     """An existing store (never creates one: a typo must not leave an empty file behind)."""
     from .database import MotionStore
+    from .database._backends import is_url
 
+    if is_url(location) or "://" in location:   # a server store (an unknown scheme: refused)
+        return MotionStore(location, readonly=readonly)
+    path = Path(location)
     if not path.is_file() or path.stat().st_size == 0:
         raise ParameterError(f"{path}: no motion store here; create one with "
                              f"'motorbase db import FILES --db {path}'")
@@ -78,7 +83,7 @@ def _fmt_vector(values: Any) -> str:
 def db_import(
     paths: Annotated[list[Path], typer.Argument(metavar="PATH...",
                                                 help=".npz .csv .c3d .bvh .bag .mcap, ROS 2 bag")],
-    db: _DbOption = Path("motorbase.db"),
+    db: _DbOption = "motorbase.db",
     kind: Annotated[str, typer.Option(help="clip kind")] = "demonstration",
     label: Annotated[Optional[list[str]],
                      typer.Option(help="label KEY=VALUE for every clip (repeatable)")] = None,
@@ -87,11 +92,18 @@ def db_import(
     option: Annotated[Optional[list[str]],
                       typer.Option(help="reader option KEY=VALUE, e.g. units=m (repeatable)")
                       ] = None,
+    fmt: Annotated[str, typer.Option("--format", help="'files' (by suffix) or 'lerobot-v3' "
+                                                      "(PATH is a LeRobot data set folder)")
+                   ] = "files",
 ) -> None:
     """Read recordings and store them as clips, all files in one transaction (all or none)."""
     from .database import MotionStore
     from .datasets.importers import read_any
 
+    if fmt != "files":
+        from .cli_fleet import import_dataset
+
+        return import_dataset(paths, db, fmt, None if kind == "demonstration" else kind)
     with _cli_errors():
         labels = _parse_params(label or [])
         task_query = _vector(query, "query")
@@ -115,7 +127,7 @@ def db_import(
 
 @db_app.command("build")
 def db_build(
-    db: _DbOption = Path("motorbase.db"),
+    db: _DbOption = "motorbase.db",
     name: Annotated[str, typer.Option(help="index name")] = "default",
     split: Annotated[str, typer.Option(help="tree split: pca or kmeans")] = "pca",
     epsilon: Annotated[Optional[float],
@@ -132,10 +144,19 @@ def db_build(
                   typer.Option(help="resample every clip to this step (s) first")] = None,
     scaling: Annotated[str, typer.Option(help="state scaling: block or dim")] = "block",
     velocity_weight: Annotated[float, typer.Option(help="weight of the velocity block")] = 1.0,
+    engine: Annotated[str, typer.Option(help="serial, or dask (per-clip work on a Dask "
+                                             "cluster; the same result)")] = "serial",
+    workers: Annotated[int, typer.Option(help="dask: workers of a local cluster")] = 2,
+    scheduler: Annotated[Optional[str], typer.Option(
+        help="dask: address of a running scheduler, e.g. tcp://10.0.0.5:8786")] = None,
+    chunk_frames: Annotated[Optional[int], typer.Option(
+        help="read clips in chunks of about this many frames (bounds the read buffers)")
+    ] = None,
 ) -> None:
     """Build the tree and transition graphs of the store's clips and save them as NAME."""
     import time
 
+    from .cli_fleet import build_executor
     from .database import build_index
 
     with _cli_errors():
@@ -144,10 +165,11 @@ def db_build(
                                          "mixed_spread": mixed_spread}.items() if v is not None}
         if spec_rule:
             tree_params["mixed_spread"] = None
-        with _open_store(db) as store:
+        with _open_store(db) as store, build_executor(engine, workers, scheduler) as executor:
             start = time.perf_counter()
             index = build_index(store, name, kind=kind, dt=dt, scaling=scaling,
-                                velocity_weight=velocity_weight, split=split, **tree_params)
+                                velocity_weight=velocity_weight, split=split,
+                                executor=executor, chunk_frames=chunk_frames, **tree_params)
             elapsed = time.perf_counter() - start
         tree = index.tree
         console.print(f"built index {escape(name)!r} in {elapsed:.2f} s: "
@@ -158,11 +180,12 @@ def db_build(
 
 
 @db_app.command("info")
-def db_info(db: _DbOption = Path("motorbase.db"),
+def db_info(db: _DbOption = "motorbase.db",
             max_clips: Annotated[int, typer.Option(help="clips to list")] = 20) -> None:
     """Clips, frames, groups and built indexes (with the parameters that built them)."""
     with _cli_errors():
         with _open_store(db, readonly=True) as store:
+            db = store.path                             # a URL without its password
             clips, groups = store.clips(), store.groups()
             indexes = [store.load_index(n) for n in store.indexes()]
             frames, version = store.count_frames(), store.schema_version
@@ -214,7 +237,7 @@ def db_search(
     start: Annotated[str, typer.Option(help="start position, e.g. 0,0 (negative: --start=-1,2)")],
     goal: Annotated[str, typer.Option(help="goal position, e.g. 1,0.5")],
     output: Annotated[Path, typer.Option("--output", "-o", help="movement file (.csv/.npz)")],
-    db: _DbOption = Path("motorbase.db"),
+    db: _DbOption = "motorbase.db",
     index: Annotated[str, typer.Option(help="index name")] = "default",
     level: Annotated[int, typer.Option(help="target level (negative: from the deepest)")] = -1,
     lam: Annotated[float, typer.Option(help="joining fidelity weight")] = 0.1,
@@ -278,7 +301,7 @@ def _query_examples(store, kind: str | None, n_query: int):
 def db_generalize(
     query: Annotated[str, typer.Option(help="new task query, e.g. 0.45,0.05")],
     output: Annotated[Path, typer.Option("--output", "-o", help="movement file (.csv/.npz)")],
-    db: _DbOption = Path("motorbase.db"),
+    db: _DbOption = "motorbase.db",
     method: Annotated[str, typer.Option(help="gpr (scikit-learn) or lwr")] = "gpr",
     kind: Annotated[Optional[str], typer.Option(help="use only clips of this kind")] = None,
     dmp: Annotated[Optional[Path], typer.Option(help="also save the DMP (JSON)")] = None,
@@ -309,3 +332,6 @@ def db_generalize(
                               f"{_fmt_vector(lo)} .. {_fmt_vector(hi)}; extrapolation",
                               soft_wrap=True)
         _write_movement(traj, output, gen.predict(q) if dmp is not None else None, dmp)
+
+
+from . import cli_fleet as _cli_fleet  # noqa: E402,F401 - registers db export / serve-local

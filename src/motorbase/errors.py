@@ -15,6 +15,7 @@ __all__ = [
     "SerializationError",
     "MissingExtraError",
     "DatasetError",
+    "ServiceError",
 ]
 
 
@@ -53,3 +54,7 @@ class MissingExtraError(MotorbaseError, ImportError):
         )
         self.package = package
         self.extra = extra
+
+
+class ServiceError(MotorbaseError, RuntimeError):
+    """An external service (e.g. a local PostgreSQL server) could not be started or reached."""

@@ -8,7 +8,6 @@ dtype and shape; parameters as JSON. Nothing is pickled.
 
 from __future__ import annotations
 
-import sqlite3
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -41,7 +40,7 @@ class IndexTables:
     """Index persistence; mixed into ``MotionStore`` (uses its connection and helpers)."""
 
     path: str
-    _conn: sqlite3.Connection
+    _db: Any  # the store's backend (motorbase.database._backends.Backend)
 
     def save_index(self, name: str, tree: MotionTree, graphs: TransitionGraphs,
                    params: Mapping[str, Any] | None = None,
@@ -77,14 +76,14 @@ class IndexTables:
                 raise ParameterError(
                     f"index {name!r} refers to clip ids {missing[:5]} that are not in this store; "
                     "build it from this store's clips")
-            self._conn.execute("DELETE FROM indexes WHERE name = ?", (name,))
-            self._conn.execute("INSERT INTO indexes VALUES (?,?,?)", (name, sch.utc_now(), text))
-            self._conn.executemany("INSERT INTO index_clips VALUES (?,?)",
+            self._db.execute("DELETE FROM indexes WHERE name = ?", (name,))
+            self._db.execute("INSERT INTO indexes VALUES (?,?,?)", (name, sch.utc_now(), text))
+            self._db.executemany("INSERT INTO index_clips VALUES (?,?)",
                                    [(name, c) for c in guarded])
             for part, arrays in parts:
                 for key, arr in arrays.items():
                     dtype, shape, chunks = sch.array_to_chunks(arr)
-                    self._conn.executemany(
+                    self._db.executemany(
                         "INSERT INTO index_arrays VALUES (?,?,?,?,?,?,?)",
                         [(name, part, key, i, dtype, sch.to_json(shape, "shape"), c)
                          for i, c in enumerate(chunks)])
@@ -120,8 +119,24 @@ class IndexTables:
         clip_ids = tuple(int(c) for c in np.unique(tree.frame_clip))
         return StoredIndex(name, tree, graphs, scaler, meta["params"], created, clip_ids)
 
+    def stale_indexes(self) -> list[str]:
+        """Names of the saved indexes built from an older set of clips than the store holds.
+
+        An index records the store's :meth:`~MotionStore.revision` when
+        :func:`~motorbase.database.build_index` read its clips (``params["revision"]``); it is
+        stale once clips were added or removed since. Indexes saved without a revision are
+        not listed. Rebuild a stale index with ``build_index(store, name, ...)``.
+        """
+        current = list(self.revision())  # type: ignore[attr-defined]
+        out = []
+        for name, text in self._rows("SELECT name, params FROM indexes ORDER BY name"):
+            built = sch.from_json(text, f"{self.path}: index {name!r}")["params"].get("revision")
+            if built is not None and list(built) != current:
+                out.append(name)
+        return out
+
     def remove_index(self, name: str) -> None:
         """Delete a saved index."""
         with self.transaction(), self._errors(f"remove index {name!r}"):
-            if self._conn.execute("DELETE FROM indexes WHERE name = ?", (name,)).rowcount == 0:
+            if self._db.execute("DELETE FROM indexes WHERE name = ?", (name,)).rowcount == 0:
                 raise ParameterError(f"{self.path}: no index named {name!r}")

@@ -35,6 +35,7 @@ __all__ = [
     "SCHEMA_VERSION",
     "SQLITE_MAGIC",
     "array_to_chunks",
+    "check_marks",
     "chunks_to_array",
     "from_json",
     "to_json",
@@ -160,6 +161,26 @@ def from_json(text: str | None, what: str) -> Any:
         return json.loads(text)
     except (TypeError, ValueError) as exc:
         raise SerializationError(f"{what}: stored JSON is corrupt ({exc})") from None
+
+
+def check_marks(where: str, app: int, version: int, what: str) -> None:
+    """Refuse a database that is not a motorbase store or has a newer schema version.
+
+    ``app`` and ``version`` are the application id and schema version read from the store
+    (SQLite: file header; PostgreSQL: ``store_meta`` rows); ``what`` names the database kind.
+    """
+    if app != APPLICATION_ID:
+        raise SerializationError(
+            f"{where}: {what} but not a motorbase store "
+            f"(application_id {app:#x}, expected {APPLICATION_ID:#x})"
+        )
+    if version > SCHEMA_VERSION:
+        raise SerializationError(
+            f"{where}: store schema version {version} is newer than this motorbase "
+            f"reads (version {SCHEMA_VERSION}); upgrade motorbase to open it"
+        )
+    if version < 1:
+        raise SerializationError(f"{where}: invalid store schema version {version}")
 
 
 def array_to_chunks(arr: np.ndarray) -> tuple[str, list[int], list[bytes]]:

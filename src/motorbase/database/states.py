@@ -28,7 +28,8 @@ from .tree import SUGGESTED_MIXED_SPREAD
 if TYPE_CHECKING:  # pragma: no cover
     from .store import MotionStore, StoredIndex
 
-__all__ = ["SCALINGS", "FrameStates", "StateScaler", "build_index", "frame_states"]
+__all__ = ["SCALINGS", "FrameStates", "StateScaler", "build_index", "frame_states",
+           "store_frame_states"]
 
 SCALINGS = ("block", "dim")
 _DT_RTOL = 1e-6
@@ -168,8 +169,7 @@ class FrameStates:
         return int(self.states.shape[0])
 
 
-def _common_dt(trajs: Sequence[Trajectory], ids: Sequence[int]) -> float:
-    dts = [tr.dt for tr in trajs]
+def _common_dt(dts: Sequence[float | None], ids: Sequence[int]) -> float:
     for cid, dt in zip(ids, dts):
         if dt is None:
             raise TrajectoryError(f"clip {cid} is not uniformly sampled; pass dt=... to resample")
@@ -180,6 +180,42 @@ def _common_dt(trajs: Sequence[Trajectory], ids: Sequence[int]) -> float:
                 f"clips have different sampling steps (clip {ids[0]}: {ref:g} s, clip {cid}: "
                 f"{dt:g} s); pass dt=... to resample them onto one step")
     return float(ref)
+
+
+def _raw_block(trajs: Sequence[Trajectory], ids: Sequence[int], dt: float | None,
+               first: tuple[int, int] | None = None) -> tuple[np.ndarray, list[int], list]:
+    """Raw states ``[y, yd]`` (n, 2 D) of consecutive clips, their lengths and steps.
+
+    ``first`` = (id, D) of the first clip of the whole selection, for the dimension check.
+    """
+    ref_id, ref_d = first if first is not None else (ids[0], trajs[0].n_dims)
+    for cid, tr in zip(ids, trajs):
+        if not isinstance(tr, Trajectory):
+            raise ParameterError(f"clip {cid} is a {type(tr).__name__}, not a Trajectory")
+        if tr.n_dims != ref_d:
+            raise TrajectoryError(
+                f"clips of different dimension cannot share one index: clip {ref_id} has "
+                f"D = {ref_d}, clip {cid} has D = {tr.n_dims}")
+    if dt is not None:
+        trajs = [tr.resample(dt) for tr in trajs]
+    raw = np.concatenate([np.hstack([tr.y, tr.yd]) for tr in trajs])
+    return raw, [tr.n_steps for tr in trajs], [tr.dt for tr in trajs]
+
+
+def _frames_from_raw(raw: np.ndarray, lengths: Sequence[int], ids: Sequence[int], dts: Sequence,
+                     scaler: StateScaler | None, scaling: str,
+                     velocity_weight: float) -> FrameStates:
+    step = _common_dt(dts, ids)
+    n_pos = raw.shape[1] // 2
+    if scaler is None:
+        scaler = StateScaler.fit(raw, n_pos, scaling, velocity_weight)
+    elif scaler.n_position != n_pos:
+        raise ParameterError(f"scaler is for D = {scaler.n_position}, clips have D = {n_pos}")
+    return FrameStates(
+        states=scaler.transform(raw), positions=raw[:, :n_pos].copy(),
+        clip_ids=np.repeat(np.asarray(ids, dtype=np.int64), lengths),
+        frame_index=np.concatenate([np.arange(n, dtype=np.int64) for n in lengths]),
+        scaler=scaler, dt=step)
 
 
 def frame_states(trajs: Sequence[Trajectory], clip_ids: Sequence[int] | None = None, *,
@@ -214,34 +250,67 @@ def frame_states(trajs: Sequence[Trajectory], clip_ids: Sequence[int] | None = N
     ids = list(range(len(trajs))) if clip_ids is None else [int(c) for c in clip_ids]
     if len(ids) != len(trajs) or len(set(ids)) != len(ids):
         raise ParameterError(f"need {len(trajs)} distinct clip ids, got {ids}")
-    for cid, tr in zip(ids, trajs):
-        if not isinstance(tr, Trajectory):
-            raise ParameterError(f"clip {cid} is a {type(tr).__name__}, not a Trajectory")
-        if tr.n_dims != trajs[0].n_dims:
-            raise TrajectoryError(
-                f"clips of different dimension cannot share one index: clip {ids[0]} has "
-                f"D = {trajs[0].n_dims}, clip {cid} has D = {tr.n_dims}")
-    if dt is not None:
-        trajs = [tr.resample(dt) for tr in trajs]
-    step = _common_dt(trajs, ids)
-    raw = np.concatenate([np.hstack([tr.y, tr.yd]) for tr in trajs])
-    n_pos = trajs[0].n_dims
-    if scaler is None:
-        scaler = StateScaler.fit(raw, n_pos, scaling, velocity_weight)
-    elif scaler.n_position != n_pos:
-        raise ParameterError(f"scaler is for D = {scaler.n_position}, clips have D = {n_pos}")
-    lengths = [tr.n_steps for tr in trajs]
-    return FrameStates(
-        states=scaler.transform(raw), positions=raw[:, :n_pos].copy(),
-        clip_ids=np.repeat(np.asarray(ids, dtype=np.int64), lengths),
-        frame_index=np.concatenate([np.arange(n, dtype=np.int64) for n in lengths]),
-        scaler=scaler, dt=step)
+    raw, lengths, dts = _raw_block(trajs, ids, dt)
+    return _frames_from_raw(raw, lengths, ids, dts, scaler, scaling, velocity_weight)
+
+
+def _read_block(job: tuple[str, list[int], float | None, tuple[int, int]]
+                ) -> tuple[np.ndarray, list[int], list]:
+    """Task of a chunked or distributed build: open the store, read clips, raw states."""
+    from .store import MotionStore
+
+    location, ids, dt, first = job
+    with MotionStore(location, readonly=True) as store:
+        return _raw_block(store.get_clips(ids), ids, dt, first)
+
+
+def store_frame_states(store: MotionStore, ids: Sequence[int], *, dt: float | None = None,
+                       scaling: str = "block", velocity_weight: float = 1.0,
+                       executor: Any = None, chunk_frames: int | None = None) -> FrameStates:
+    """:func:`frame_states` of stored clips, read in chunks, optionally on an executor.
+
+    ``chunk_frames`` (default: one chunk in this process; 250,000 frames a task on an
+    executor) bounds the clips read at once: a chunk's trajectories (t, y, yd, ydd: about
+    ``8 (3 D + 1)`` bytes a frame) are turned into raw states ``[y, yd]`` and dropped before
+    the next is read, so the read buffers stay below ``chunk_frames * 8 (3 D + 1)`` bytes
+    whatever the store's size; the states of all frames (``8 * 2 D`` bytes each, plus the
+    positions) are what remains. Chunks are concatenated in clip order, so the result is
+    bit for bit the one of ``frame_states(store.get_clips(ids), ids)``, on any executor.
+    """
+    from .executors import map_ordered, split_by_frames
+
+    ids = [int(c) for c in ids]
+    if executor is None and chunk_frames is None:
+        raw, lengths, dts = _raw_block(store.get_clips(ids), ids, dt)
+    else:
+        infos = {c.id: c for c in store.clips()}
+        missing = [c for c in ids if c not in infos]
+        if missing:
+            raise ParameterError(store._unknown_clip(missing[0]))
+        lengths = [infos[c].n_steps for c in ids]
+        budget = 250_000 if chunk_frames is None else int(chunk_frames)
+        location = store._location if executor is not None else None
+        first = (ids[0], infos[ids[0]].n_dims)
+        jobs = [(location, group, dt, first) for group in split_by_frames(ids, lengths, budget)]
+        if executor is None:  # chunked in this process: read through the open connection
+            blocks = [_raw_block(store.get_clips(g), g, dt, first) for _, g, _, _ in jobs]
+        else:
+            if location is None:
+                raise ParameterError("an in-memory store cannot be read by other processes; "
+                                     "build on an SQLite file or a PostgreSQL URL")
+            blocks = map_ordered(executor, _read_block, jobs)
+        raw = np.concatenate([b[0] for b in blocks]) if len(blocks) > 1 else blocks[0][0]
+        lengths = [n for b in blocks for n in b[1]]
+        dts = [d for b in blocks for d in b[2]]
+        del blocks
+    return _frames_from_raw(raw, lengths, ids, dts, None, scaling, velocity_weight)
 
 
 def build_index(store: MotionStore, name: str = "default", *,
                 clip_ids: Sequence[int] | None = None, kind: str | None = None,
                 dt: float | None = None, scaling: str = "block", velocity_weight: float = 1.0,
                 self_transitions: bool = True, mixed_spread: float | None = SUGGESTED_MIXED_SPREAD,
+                executor: Any = None, chunk_frames: int | None = None,
                 **tree_params: Any) -> StoredIndex:
     """Build the tree and transition graphs of a store's clips and save them as ``name``.
 
@@ -256,6 +325,11 @@ def build_index(store: MotionStore, name: str = "default", *,
     1.5x their partial-path points: 1 of 40 queries instead of 2).
     Building reads only; the save is one transaction. Returns the saved index.
 
+    ``executor`` (``None``: this process; a ``dask.distributed.Client``; a
+    ``concurrent.futures.Executor``) and ``chunk_frames`` decide where and in how large
+    pieces the clips are read and turned into states (:func:`store_frame_states`); the
+    index is the same bit for bit. The tree and graphs are then built in this process.
+
     Raises
     ------
     ParameterError
@@ -266,17 +340,19 @@ def build_index(store: MotionStore, name: str = "default", *,
     from .graphs import TransitionGraphs
     from .tree import MotionTree
 
+    revision = store.revision()  # before reading: clips committed meanwhile make it stale
     ids = [c.id for c in store.clips(kind)] if clip_ids is None else [int(c) for c in clip_ids]
     if not ids:
         what = f"clips of kind {kind!r}" if kind is not None else "clips"
         raise ParameterError(f"{store.path}: the store holds no {what}; import some first")
-    frames = frame_states(store.get_clips(ids), ids, dt=dt, scaling=scaling,
-                          velocity_weight=velocity_weight)
+    frames = store_frame_states(store, ids, dt=dt, scaling=scaling,
+                                velocity_weight=velocity_weight, executor=executor,
+                                chunk_frames=chunk_frames)
     tree = MotionTree.build(frames.states, clip_ids=frames.clip_ids,
                             frame_index=frames.frame_index, positions=frames.positions,
                             mixed_spread=mixed_spread, **tree_params)
     graphs = TransitionGraphs.build(tree, self_transitions=self_transitions)
     params = {"dt": frames.dt, "kind": kind, "scaling": scaling,
-              "velocity_weight": velocity_weight}
+              "velocity_weight": velocity_weight, "revision": list(revision)}
     store.save_index(name, tree, graphs, params, frames.scaler)
     return store.load_index(name)

@@ -13,7 +13,7 @@ are raw float64 BLOBs with their shape, everything else is JSON text. The schema
 from __future__ import annotations
 
 import contextlib
-import sqlite3
+import time
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +24,7 @@ import numpy as np
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, SerializationError
 from . import _schema as sch
+from ._backends import open_backend
 from ._indexes import IndexTables, StoredIndex
 
 __all__ = ["DEFAULT_KIND", "ClipInfo", "GroupInfo", "MotionStore", "StoredIndex"]
@@ -94,83 +95,23 @@ class MotionStore(IndexTables):
 
     def __init__(self, path: str | Path = "motorbase.db", *, readonly: bool = False,
                  timeout: float = 30.0) -> None:
-        self.path = str(path)
+        self._db = open_backend(path, bool(readonly), float(timeout))
+        self.path = self._db.path
+        # where other processes (executor workers) open the same store; None for ":memory:"
+        self._location = (None if str(path) == ":memory:" else
+                          str(path) if self._db.name == "postgresql" else str(Path(path).resolve()))
         self.readonly = bool(readonly)
         self._depth = 0
-        memory = self.path == ":memory:"
-        exists = memory is False and Path(self.path).exists() and Path(self.path).stat().st_size > 0
-        if readonly and not exists:
-            raise ParameterError(f"{self.path}: no store to open read-only (file missing or empty)")
-        if exists:
-            self._check_header_bytes()
-        uri = f"file:{Path(self.path).resolve()}?mode=ro" if readonly else self.path
-        try:
-            self._conn = sqlite3.connect(uri, uri=readonly, timeout=timeout,
-                                         isolation_level=None)
-        except sqlite3.Error as exc:
-            raise SerializationError(f"{self.path}: cannot open the store: {exc}") from None
-        try:
-            if exists:
-                self._check_existing()
-            else:
-                self._create()
-            self._conn.execute("PRAGMA foreign_keys = ON")
-            if not readonly:
-                self._conn.execute("PRAGMA synchronous = FULL")
-        except BaseException:
-            self._conn.close()
-            raise
 
-    # ------------------------------------------------------------ open / create
-    def _check_header_bytes(self) -> None:
-        with open(self.path, "rb") as fh:
-            head = fh.read(len(sch.SQLITE_MAGIC))
-        if head != sch.SQLITE_MAGIC:
-            raise SerializationError(
-                f"{self.path}: not a motorbase store (the file does not start with the SQLite "
-                f"header; it is corrupted or another kind of file: first bytes {head[:8]!r})"
-            )
-
-    def _check_existing(self) -> None:
-        try:
-            app = self._conn.execute("PRAGMA application_id").fetchone()[0]
-            version = self._conn.execute("PRAGMA user_version").fetchone()[0]
-        except sqlite3.DatabaseError as exc:
-            raise SerializationError(
-                f"{self.path}: corrupted store, cannot read it: {exc}") from None
-        if app != sch.APPLICATION_ID:
-            raise SerializationError(
-                f"{self.path}: an SQLite database but not a motorbase store "
-                f"(application_id {app:#x}, expected {sch.APPLICATION_ID:#x})"
-            )
-        if version > sch.SCHEMA_VERSION:
-            raise SerializationError(
-                f"{self.path}: store schema version {version} is newer than this motorbase "
-                f"reads (version {sch.SCHEMA_VERSION}); upgrade motorbase to open it"
-            )
-        if version < 1:
-            raise SerializationError(f"{self.path}: invalid store schema version {version}")
-
-    def _create(self) -> None:
-        if self.readonly:  # pragma: no cover - guarded in __init__
-            raise ParameterError(f"{self.path}: cannot create a store read-only")
-        if self.path != ":memory:":
-            self._conn.execute("PRAGMA journal_mode = WAL")
-        script = (f"BEGIN IMMEDIATE;{sch.CREATE}"
-                  f"INSERT INTO store_meta VALUES ('created', '{sch.utc_now()}');"
-                  f"PRAGMA application_id = {sch.APPLICATION_ID};"
-                  f"PRAGMA user_version = {sch.SCHEMA_VERSION};COMMIT;")
-        try:
-            self._conn.executescript(script)
-        except sqlite3.Error as exc:
-            if self._conn.in_transaction:
-                self._conn.execute("ROLLBACK")
-            raise SerializationError(f"{self.path}: cannot create the store: {exc}") from None
+    @property
+    def backend(self) -> str:
+        """``"sqlite"`` or ``"postgresql"``."""
+        return self._db.name
 
     # ----------------------------------------------------------- housekeeping
     def close(self) -> None:
         """Close the connection (an open transaction is rolled back)."""
-        self._conn.close()
+        self._db.close()
 
     def __enter__(self) -> MotionStore:  # noqa: PYI034 - typing.Self needs Python 3.11
         return self
@@ -186,25 +127,19 @@ class MotionStore(IndexTables):
 
     @property
     def schema_version(self) -> int:
-        """The schema version of the open file."""
-        return int(self._conn.execute("PRAGMA user_version").fetchone()[0])
+        """The schema version of the open store."""
+        with self._errors("read the schema version"):
+            return self._db.schema_version
 
-    @contextlib.contextmanager
-    def _errors(self, action: str) -> Iterator[None]:
-        try:
-            yield
-        except sqlite3.OperationalError as exc:
-            if "locked" in str(exc) or "busy" in str(exc):
-                raise SerializationError(
-                    f"{self.path}: {action}: the store is locked by another writer ({exc})"
-                ) from None
-            raise SerializationError(f"{self.path}: {action}: {exc}") from None
-        except sqlite3.DatabaseError as exc:
-            raise SerializationError(f"{self.path}: {action}: corrupted store ({exc})") from None
+    def _errors(self, action: str) -> contextlib.AbstractContextManager[None]:
+        return self._db.errors(action)
+
+    def _exec(self, sql: str, args: Sequence[Any] = ()) -> Any:
+        return self._db.execute(sql, args)
 
     def _rows(self, sql: str, args: Sequence[Any] = (), action: str = "read") -> list[tuple]:
         with self._errors(action):
-            return self._conn.execute(sql, args).fetchall()
+            return self._db.execute(sql, args).fetchall()
 
     @contextlib.contextmanager
     def transaction(self) -> Iterator[MotionStore]:
@@ -225,20 +160,20 @@ class MotionStore(IndexTables):
         outer = self._depth == 0
         name = f"sp{self._depth}"
         with self._errors("begin a transaction"):
-            self._conn.execute("BEGIN IMMEDIATE" if outer else f"SAVEPOINT {name}")
+            self._exec(self._db.begin_sql if outer else f"SAVEPOINT {name}")
         self._depth += 1
         try:
             yield self
         except BaseException:
             self._depth -= 1
             with self._errors("roll back"):
-                self._conn.execute("ROLLBACK" if outer else f"ROLLBACK TO {name}")
+                self._exec("ROLLBACK" if outer else f"ROLLBACK TO {name}")
                 if not outer:
-                    self._conn.execute(f"RELEASE {name}")
+                    self._exec(f"RELEASE {name}")
             raise
         self._depth -= 1
         with self._errors("commit"):
-            self._conn.execute("COMMIT" if outer else f"RELEASE {name}")
+            self._exec("COMMIT" if outer else f"RELEASE {name}")
 
     # ------------------------------------------------------------------ clips
     def add_clip(self, traj: Trajectory, name: str | None = None, *, kind: str = DEFAULT_KIND,
@@ -260,42 +195,68 @@ class MotionStore(IndexTables):
         units : str, optional
             Units of ``y``; defaults to ``traj.meta["units"]`` or ``""``.
         """
-        if not isinstance(traj, Trajectory):
-            raise ParameterError(
-                f"add_clip needs a motorbase Trajectory, got {type(traj).__name__}")
-        meta = traj.meta
-        name = str(name if name is not None else meta.get("name", "clip"))
-        units = str(units if units is not None else meta.get("units", ""))
-        if not isinstance(kind, str) or not kind:
-            raise ParameterError(f"kind must be a non-empty string, got {kind!r}")
-        row = (name, kind, traj.dt, traj.n_steps, traj.n_dims, units, sch.utc_now(),
-               sch.to_json({} if labels is None else labels, f"labels of clip {name!r}"),
-               None if query is None else sch.to_json(query, f"query of clip {name!r}"),
-               sch.to_json(meta, f"meta of clip {name!r}"))
-        blobs = [np.ascontiguousarray(a, dtype=_F8).tobytes()
-                 for a in (traj.t, traj.y, traj.yd, traj.ydd)]
-        with self.transaction(), self._errors(f"add clip {name!r}"):
-            cur = self._conn.execute(
-                "INSERT INTO clips (name, kind, dt, n_steps, n_dims, units, created, labels, "
-                "query, meta) VALUES (?,?,?,?,?,?,?,?,?,?)", row)
-            clip_id = int(cur.lastrowid)
-            self._conn.execute("INSERT INTO frames VALUES (?,?,?,?,?,?)",
-                               (clip_id, _F8, *blobs))
-        return clip_id
+        row, blobs = _clip_rows(traj, name, kind, labels, query, units)
+        with self.transaction(), self._errors(f"add clip {row[0]!r}"):
+            return self._db.insert_clips([row], [blobs])[0]
 
     def add_clips(self, trajs: Iterable[Trajectory], names: Sequence[str] | None = None, *,
-                  kind: str = DEFAULT_KIND, labels: Sequence[Any] | None = None,
-                  queries: Sequence[Any] | None = None) -> list[int]:
-        """Store many trajectories in one transaction (all or none); return their ids."""
+                  kind: str | Sequence[str] = DEFAULT_KIND, labels: Sequence[Any] | None = None,
+                  queries: Sequence[Any] | None = None,
+                  units: Sequence[str] | None = None) -> list[int]:
+        """Store many trajectories in one transaction (all or none); return their ids.
+
+        ``kind`` is one kind for all or one per clip; ``names``, ``labels``, ``queries`` and
+        ``units`` hold one entry per clip (see :meth:`add_clip`). On PostgreSQL the rows go
+        in with ``COPY ... (FORMAT BINARY)`` (one bulk write).
+        """
         trajs = list(trajs)
-        for what, seq in (("names", names), ("labels", labels), ("queries", queries)):
+        kinds = [kind] * len(trajs) if isinstance(kind, str) else list(kind)
+        for what, seq in (("names", names), ("labels", labels), ("queries", queries),
+                          ("kind", kinds), ("units", units)):
             if seq is not None and len(seq) != len(trajs):
                 raise ParameterError(f"{what} has {len(seq)} entries for {len(trajs)} clips")
-        with self.transaction():
-            return [self.add_clip(tr, None if names is None else names[i], kind=kind,
-                                  labels=None if labels is None else labels[i],
-                                  query=None if queries is None else queries[i])
-                    for i, tr in enumerate(trajs)]
+        rows = [_clip_rows(tr, None if names is None else names[i], kinds[i],
+                           None if labels is None else labels[i],
+                           None if queries is None else queries[i],
+                           None if units is None else units[i])
+                for i, tr in enumerate(trajs)]
+        with self.transaction(), self._errors(f"add {len(rows)} clips"):
+            return self._db.insert_clips([r for r, _ in rows], [b for _, b in rows])
+
+    # ------------------------------------------------------------ change notices
+    def revision(self) -> tuple[int, int]:
+        """``(number of clips, largest clip id)``: changes whenever the set of clips changes.
+
+        Clips are immutable and ids are never reused, so two equal revisions of one store
+        mean the same set of clips (an added clip raises the largest id; a removal without
+        an addition lowers the count). :func:`build_index` records the revision it read;
+        :meth:`stale_indexes` compares it with the current one.
+        """
+        n, last = self._rows("SELECT COUNT(*), COALESCE(MAX(id), 0) FROM clips", (),
+                             "read the revision")[0]
+        return int(n), int(last)
+
+    def clips_after(self, clip_id: int, kind: str | None = None) -> list[int]:
+        """Ids of the clips added after ``clip_id`` (optionally of one ``kind``), ascending."""
+        where, args = ("AND kind = ?", (int(clip_id), kind)) if kind else ("", (int(clip_id),))
+        return [int(r[0]) for r in self._rows(
+            f"SELECT id FROM clips WHERE id > ? {where} ORDER BY id", args, "list new clips")]
+
+    def wait_for_clips(self, after: int, timeout: float = 10.0,
+                       kind: str | None = None) -> list[int]:
+        """Wait until clips with ids above ``after`` are committed; return them (maybe ``[]``).
+
+        PostgreSQL: ``LISTEN motorbase_clips`` (every committed insert sends ``NOTIFY``);
+        SQLite: polls every 50 ms. Returns ``[]`` after ``timeout`` s without new clips.
+        """
+        deadline = time.monotonic() + float(timeout)
+        while True:
+            new = self.clips_after(after, kind)
+            left = deadline - time.monotonic()
+            if new or left <= 0:
+                return new
+            with self._errors("wait for new clips"):
+                self._db.wait(left)
 
     def clips(self, kind: str | None = None) -> list[ClipInfo]:
         """Every clip (optionally of one ``kind``), ordered by id."""
@@ -359,8 +320,8 @@ class MotionStore(IndexTables):
                     f"{self.path}: clip {clip_id} is used by index(es) {users}; remove them "
                     "first or pass force=True to delete them with the clip")
             for name in users:
-                self._conn.execute("DELETE FROM indexes WHERE name = ?", (name,))
-            self._conn.execute("DELETE FROM clips WHERE id = ?", (int(clip_id),))
+                self._exec("DELETE FROM indexes WHERE name = ?", (name,))
+            self._exec("DELETE FROM clips WHERE id = ?", (int(clip_id),))
 
     def count_clips(self, kind: str | None = None) -> int:
         """Number of clips (optionally of one ``kind``)."""
@@ -396,10 +357,9 @@ class MotionStore(IndexTables):
                         f"clips {ids[0]} and {cid} are not in sync ({times[0].shape[0]} vs "
                         f"{t.shape[0]} samples, or different times); resample them onto one "
                         "time base before grouping")
-            cur = self._conn.execute("INSERT INTO groups (name, created) VALUES (?, ?)",
-                                     (str(name), sch.utc_now()))
-            gid = int(cur.lastrowid)
-            self._conn.executemany("INSERT INTO group_members VALUES (?,?,?,?)",
+            gid = self._db.insert_row("INSERT INTO groups (name, created) VALUES (?, ?)",
+                                      (str(name), sch.utc_now()))
+            self._db.executemany("INSERT INTO group_members VALUES (?,?,?,?)",
                                    [(gid, c, r, i) for i, (c, r) in enumerate(zip(ids, roles))])
         return gid
 
@@ -424,3 +384,23 @@ class MotionStore(IndexTables):
             members.setdefault(int(gid), []).append((int(cid), str(role)))
         return [GroupInfo(int(g), n, c, tuple(members.get(int(g), ())))
                 for g, n, c in self._rows("SELECT id, name, created FROM groups ORDER BY id")]
+
+
+def _clip_rows(traj: Trajectory, name: str | None, kind: str, labels: Any, query: Any,
+               units: str | None) -> tuple[tuple, tuple]:
+    """The clip row (``_backends.CLIP_COLUMNS``) and frame bytes (dtype, t, y, yd, ydd)."""
+    if not isinstance(traj, Trajectory):
+        raise ParameterError(
+            f"add_clip needs a motorbase Trajectory, got {type(traj).__name__}")
+    meta = traj.meta
+    name = str(name if name is not None else meta.get("name", "clip"))
+    units = str(units if units is not None else meta.get("units", ""))
+    if not isinstance(kind, str) or not kind:
+        raise ParameterError(f"kind must be a non-empty string, got {kind!r}")
+    row = (name, kind, traj.dt, traj.n_steps, traj.n_dims, units, sch.utc_now(),
+           sch.to_json({} if labels is None else labels, f"labels of clip {name!r}"),
+           None if query is None else sch.to_json(query, f"query of clip {name!r}"),
+           sch.to_json(meta, f"meta of clip {name!r}"))
+    blobs = (_F8, *(np.ascontiguousarray(a, dtype=_F8).tobytes()
+                    for a in (traj.t, traj.y, traj.yd, traj.ydd)))
+    return row, blobs
