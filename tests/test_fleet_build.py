@@ -82,3 +82,26 @@ def test_errors_from_workers_and_bad_executors(tmp_path, client):
     assert split_by_frames([1, 2, 3, 4], [5, 5, 20, 1], 10) == [[1, 2], [3], [4]]
     with pytest.raises(ParameterError, match="chunk_frames"):
         split_by_frames([1], [5], 0)
+
+
+@pytest.mark.parametrize("split", ["pca", "kmeans"])
+@pytest.mark.parametrize("mixed", [None, 0.05])
+@pytest.mark.parametrize("top,max_depth", [(1, 20), (3, 20), (5, 6), (6, 6), (30, 20)])
+def test_tree_grown_as_independent_subtrees_equals_the_serial_tree(split, mixed, top,
+                                                                    max_depth):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from motorbase.database import MotionTree
+
+    rng = np.random.default_rng(top + max_depth)
+    x = np.cumsum(rng.normal(size=(3000, 4)), axis=0) / 20      # 30 clips of 100 frames
+    clips, fidx = np.repeat(np.arange(30), 100), np.tile(np.arange(100), 30)
+    kw = dict(clip_ids=clips, frame_index=fidx, split=split, epsilon=0.05, max_depth=max_depth,
+              mixed_spread=mixed)
+    serial = MotionTree.build(x, **kw)
+    with ThreadPoolExecutor(2) as pool:
+        split_tree = MotionTree.build(x, executor=pool, top_levels=top, **kw)
+    a, b = serial.to_arrays(), split_tree.to_arrays()
+    for key in a:
+        assert a[key].dtype == b[key].dtype and np.array_equal(a[key], b[key]), key
+    assert serial.n_nodes > 100                  # a real tree (top=30: nothing left to split off)

@@ -41,6 +41,10 @@ _CLIP_INSERT = (f"INSERT INTO clips ({', '.join(CLIP_COLUMNS)}) "
                 f"VALUES ({', '.join('?' * len(CLIP_COLUMNS))})")
 _FRAME_INSERT = f"INSERT INTO frames VALUES ({', '.join('?' * len(FRAME_COLUMNS))})"
 NOTIFY_CHANNEL = "motorbase_clips"
+_ONE_CLIP = (f"WITH c AS (INSERT INTO clips ({', '.join(CLIP_COLUMNS)}) VALUES "
+             f"({', '.join(['%s'] * len(CLIP_COLUMNS))}) RETURNING id), "
+             "f AS (INSERT INTO frames SELECT c.id, %s, %b, %b, %b, %b FROM c) "
+             f"SELECT id, pg_notify('{NOTIFY_CHANNEL}', id::text) FROM c")
 _URL_PREFIXES = ("postgresql://", "postgres://")
 
 
@@ -287,9 +291,17 @@ class PostgresBackend(Backend):
         return int(self.execute(sql + " RETURNING id", args).fetchone()[0])
 
     def insert_clips(self, clips: Sequence[tuple], frames: Sequence[tuple]) -> list[int]:
-        """``COPY ... (FORMAT BINARY)`` of the clip rows and frame rows, ids drawn first."""
+        """``COPY ... (FORMAT BINARY)`` of the clip rows and frame rows, ids drawn first.
+
+        One clip goes in one statement instead (one round trip): a data-modifying ``WITH``
+        that inserts the clip, its frames (bytes sent as binary parameters) and notifies.
+        """
         if not clips:
             return []
+        if len(clips) == 1:
+            dtype, *blobs = frames[0]
+            row = self.conn.execute(_ONE_CLIP, (*clips[0], dtype, *blobs)).fetchone()
+            return [int(row[0])]
         ids = [int(r[0]) for r in self.execute(
             "SELECT nextval(pg_get_serial_sequence('clips', 'id')) FROM generate_series(1, ?)",
             (len(clips),)).fetchall()]

@@ -327,8 +327,10 @@ def build_index(store: MotionStore, name: str = "default", *,
 
     ``executor`` (``None``: this process; a ``dask.distributed.Client``; a
     ``concurrent.futures.Executor``) and ``chunk_frames`` decide where and in how large
-    pieces the clips are read and turned into states (:func:`store_frame_states`); the
-    index is the same bit for bit. The tree and graphs are then built in this process.
+    pieces the clips are read and turned into states (:func:`store_frame_states`) and
+    where the tree's subtrees below ``top_levels`` (default 3) are grown
+    (:meth:`MotionTree.build`); the index is the same bit for bit. The top levels and the
+    graphs are built in this process.
 
     Raises
     ------
@@ -350,7 +352,7 @@ def build_index(store: MotionStore, name: str = "default", *,
                                 chunk_frames=chunk_frames)
     tree = MotionTree.build(frames.states, clip_ids=frames.clip_ids,
                             frame_index=frames.frame_index, positions=frames.positions,
-                            mixed_spread=mixed_spread, **tree_params)
+                            mixed_spread=mixed_spread, executor=executor, **tree_params)
     graphs = TransitionGraphs.build(tree, self_transitions=self_transitions)
     params = {"dt": frames.dt, "kind": kind, "scaling": scaling,
               "velocity_weight": velocity_weight, "revision": list(revision)}

@@ -136,7 +136,8 @@ class MotionTree:
               frame_index: ArrayLike | None = None, positions: ArrayLike | None = None,
               split: str = "pca", epsilon: float = 0.01, min_frames: int | None = None,
               max_depth: int = 20, regularization: float = 1e-6,
-              kmeans_iter: int = 20, mixed_spread: float | None = None) -> MotionTree:
+              kmeans_iter: int = 20, mixed_spread: float | None = None,
+              executor: Any = None, top_levels: int = 3) -> MotionTree:
         """Divisive clustering of ``states`` (Yamane et al. 2011), level by level.
 
         Parameters
@@ -174,6 +175,13 @@ class MotionTree:
             low-level default stays the spec's rule because in spaces whose small leaves
             are wide (the 16-D handover features of the recogniser: leaf spread ~1.3) it
             splits nearly every leaf to single frames (1 205 -> 21 029 nodes).
+        executor : None, dask.distributed.Client or concurrent.futures.Executor
+            ``None``: one process (the reference). Otherwise the first ``top_levels``
+            levels are split here, over all frames, and the subtree under every node of
+            depth ``top_levels`` is grown as an independent task on the executor; the tree
+            is the same, bit for bit (:mod:`._treedist`).
+        top_levels : int, default 3
+            Depth of the subtree roots (``2**top_levels`` subtrees at most).
         """
         x = _check_states(states)
         n, s = x.shape
@@ -189,8 +197,13 @@ class MotionTree:
         uniq, codes = np.unique(clip, return_inverse=True)
         ctx = (np.ascontiguousarray(x.T), codes.astype(np.int64), len(uniq),
                _last_frames(codes, fidx), np.ascontiguousarray(pos.T), float(regularization))
-        levels = grow(ctx, split, float(epsilon), min_frames, int(max_depth), int(kmeans_iter),
-                      mixed)
+        if executor is None:
+            levels = grow(ctx, split, float(epsilon), min_frames, int(max_depth),
+                          int(kmeans_iter), mixed)
+        else:
+            from ._treedist import grow_split
+            levels = grow_split(ctx, split, float(epsilon), min_frames, int(max_depth),
+                                int(kmeans_iter), mixed, executor, int(top_levels))
         params = {"format": "motorbase.tree", "version": TREE_FORMAT_VERSION, "split": split,
                   "epsilon": float(epsilon), "min_frames": min_frames, "mixed_spread": mixed,
                   "max_depth": int(max_depth), "regularization": float(regularization),
