@@ -218,6 +218,10 @@ def report(w: dict, builds: dict, lr: dict, n_frames: int, started: str, load0: 
     return "\n".join(lines)
 
 
+class _Reuse(Exception):
+    """--writers-only: skip to the report with the previous run's builds."""
+
+
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         print(json.dumps(build_child(sys.argv[2], sys.argv[3], int(sys.argv[4]))))
@@ -226,7 +230,12 @@ def main() -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes, print only")
+    parser.add_argument("--writers-only", action="store_true",
+                        help="rerun the writer benchmark only; builds and LeRobot rows from the "
+                             "previous full run's raw results (bench_fleet_raw.json in TMPDIR)")
     args = parser.parse_args()
+    raw_path = Path(tempfile.gettempdir()) / "bench_fleet_raw.json"
+    previous = json.loads(raw_path.read_text()) if args.writers_only else None
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     load0 = load_average()
     n_frames = 50_000 if args.quick else 1_000_000
@@ -244,6 +253,8 @@ def main() -> None:
             w[n] = {"sqlite": writers(str(tmp / f"w{n}.db"), n, per),
                     "postgresql": writers(server.create_database(f"w{n}"), n, per)}
             print(n, w[n], file=sys.stderr, flush=True)
+        if previous is not None:
+            raise _Reuse
         quarter = str(tmp / "quarter.db")
         fill(quarter, n_frames // 4)
         builds = {"serial, N/4": build(quarter, "serial")}
@@ -254,11 +265,14 @@ def main() -> None:
             print(mode, builds[mode], file=sys.stderr, flush=True)
         lr = lerobot(db, tmp / "lerobot", server.create_database("lerobot"))
         print(lr, file=sys.stderr)
+    except _Reuse:
+        builds, lr, n_frames = previous["builds"], previous["lr"], previous["n_frames"]
+        started = f"{started} (writers; builds and LeRobot: {previous['started']})"
     finally:
         server.stop()
     raw = {"w": {str(k): v for k, v in w.items()}, "builds": builds, "lr": lr,
            "n_frames": n_frames, "started": started, "load0": load0}
-    (Path(tempfile.gettempdir()) / "bench_fleet_raw.json").write_text(json.dumps(raw))
+    raw_path.write_text(json.dumps(raw))
     text = report(w, builds, lr, n_frames, started, load0)
     print(text)
     if not args.quick:

@@ -105,3 +105,19 @@ def test_tree_grown_as_independent_subtrees_equals_the_serial_tree(split, mixed,
     for key in a:
         assert a[key].dtype == b[key].dtype and np.array_equal(a[key], b[key]), key
     assert serial.n_nodes > 100                  # a real tree (top=30: nothing left to split off)
+
+
+def test_batch_fits_on_dask_equal_the_serial_fits(tmp_path, client):
+    from motorbase.database import fit_clips
+
+    store = MotionStore(str(tmp_path / "fit.db"))
+    ids = store.add_clips([arm_clip(i, 120, d=3) for i in range(5)])
+    serial = fit_clips(store, n_basis=20)
+    on_dask = fit_clips(store, ids[::-1], executor=client, chunk_clips=2, n_basis=20)[::-1]
+    for a, b, cid in zip(serial, on_dask, ids):
+        assert a.to_dict() == b.to_dict()                      # weights etc. bit for bit
+        demo = store.get_clip(cid)                             # and the fit reproduces its clip
+        assert np.sqrt(np.mean((a.rollout().y - demo.y) ** 2)) < 0.02 * np.ptp(demo.y)
+    assert type(serial[0]).__name__ == "DMP"
+    with pytest.raises(ParameterError, match="primitive must name"):
+        fit_clips(store, primitive="Trajectory")

@@ -12,8 +12,10 @@
 ``export_lerobot``    a store as a LeRobot v3.0 data set (Parquet), ``import_lerobot`` back
 ``dask_client``       a Dask client for ``build_index(executor=...)``; ``map_ordered``
 ``LocalPostgres``     a throw-away local PostgreSQL server for ``MotionStore(url)``
+``fit_clips``         one primitive per stored clip, here or on an executor
 """
 
+from .batch_fit import fit_clips
 from .executors import dask_client, map_ordered
 from .graphs import TransitionGraphs
 from .join import JoinQP, JoinResult, Timeline, jerk_cost, linear_join, min_jerk_join
@@ -70,4 +72,5 @@ __all__ = [
     "LocalPostgres",
     "dask_client",
     "map_ordered",
+    "fit_clips",
 ]

@@ -58,6 +58,8 @@ class Backend:
 
     name = ""
     begin_sql = "BEGIN"
+    #: True when ``insert_clips`` of one clip is a single statement (atomic on its own)
+    single_clip_atomic = False
     path: str
 
     def execute(self, sql: str, args: Sequence[Any] = ()) -> Any:
@@ -213,6 +215,7 @@ class PostgresBackend(Backend):
     """A PostgreSQL database (psycopg 3, extra ``motorbase[fleet]``), addressed by URL."""
 
     name = "postgresql"
+    single_clip_atomic = True
 
     def __init__(self, url: str, readonly: bool, timeout: float) -> None:
         try:

@@ -196,6 +196,9 @@ class MotionStore(IndexTables):
             Units of ``y``; defaults to ``traj.meta["units"]`` or ``""``.
         """
         row, blobs = _clip_rows(traj, name, kind, labels, query, units)
+        if self._depth == 0 and self._db.single_clip_atomic and not self.readonly:
+            with self._errors(f"add clip {row[0]!r}"):   # one statement: its own transaction
+                return self._db.insert_clips([row], [blobs])[0]
         with self.transaction(), self._errors(f"add clip {row[0]!r}"):
             return self._db.insert_clips([row], [blobs])[0]
 
