@@ -145,4 +145,4 @@ def test_report_links_relative_paths_and_flags_missing_figures(tmp_path):
     text = render_report([result], tmp_path, embed=False)
     assert 'src="s/a.png"' in text
     assert "figure gone: file" in text and "is missing" in text
-    assert "<details><summary>per (1 entries)</summary>" in text
+    assert '<details class="metric-table" data-metric="per">' in text and "(1 entries)" in text

@@ -46,7 +46,7 @@ from ._cli_common import (
 from .cli_db import db_app
 from .errors import MotorbaseError, ParameterError
 
-__all__ = ["app", "main", "PRIMITIVE_KINDS", "EXIT_ERROR"]
+__all__ = ["app", "main", "PRIMITIVE_KINDS", "EXIT_ERROR", "EXIT_TARGET_FAILED"]
 
 PRIMITIVE_KINDS: dict[str, str] = {
     # --kind name -> class name in motorbase.primitives; one line per primitive type
@@ -134,6 +134,40 @@ def _run_with_progress(progress: Progress, name: str, out: Path,
         progress.stop_task(task)
 
 
+EXIT_TARGET_FAILED = 3
+"""Exit code of ``motorbase demo`` when every scenario ran but a target was missed."""
+
+
+def _targets_table(results: list[Any]) -> Table:
+    """One row per evaluated target of every result: scenario, metric, value, bound, passed."""
+    table = Table(title="targets")
+    for column in ("scenario", "metric", "value", "cmp", "threshold", "passed"):
+        table.add_column(column, no_wrap=column != "metric",
+                         justify="right" if column in ("value", "threshold") else "left")
+    for result in results:
+        for outcome in result.targets:
+            value = "missing" if outcome.value is None else f"{outcome.value:.3g}"
+            table.add_row(escape(result.name), escape(outcome.target.metric), value,
+                          escape(outcome.target.comparison), f"{outcome.target.threshold:.3g}",
+                          "[green]yes" if outcome.passed else "[bold red]NO")
+    return table
+
+
+def _write_interactive(results: list[Any], out: Path, failures: dict[str, str],
+                       titles: dict[str, str]) -> Path | None:
+    """OUT/report_interactive.html, or ``None`` with a hint when plotly is not installed."""
+    from .errors import MissingExtraError
+
+    try:
+        from .report import write_interactive_report
+
+        return write_interactive_report(results, out, failures=failures, titles=titles)
+    except MissingExtraError as exc:
+        err_console.print(f"[yellow]no interactive report:[/] {escape(str(exc))}",
+                          soft_wrap=True)
+        return None
+
+
 def _summary_table(rows: list[tuple[str, str, str, str]]) -> Table:
     table = Table(title="scenarios")
     for column in ("scenario", "status", "time", "headline metrics"):
@@ -149,6 +183,8 @@ def demo(
     out: Annotated[Path, typer.Option("--out", "-o", help="output folder")] = Path("motorbase-out"),
     small: Annotated[bool, typer.Option(help="small configurations (a few seconds)")] = False,
     embed: Annotated[bool, typer.Option(help="embed figures in report.html (else link)")] = True,
+    interactive: Annotated[bool, typer.Option(
+        help="also write OUT/report_interactive.html (extra motorbase[report]: plotly)")] = True,
 ) -> None:
     """Run every registered scenario; write OUT/NAME/metrics.json, PNGs and OUT/report.html."""
     from .report import write_report
@@ -179,14 +215,24 @@ def demo(
                              escape(_headline(name, result.metrics))))
         titles = {r.name: scenario_title(r.name) for r in results}
         report = write_report(results, out, embed=embed, failures=failures, titles=titles)
+        live = _write_interactive(results, out, failures, titles) if interactive else None
     console.print(_summary_table(rows))
+    console.print(_targets_table(results))
     console.print(f"metrics and figures: [bold]{escape(str(out.resolve()))}[/]/NAME/",
                   soft_wrap=True)
     console.print(f"report: [bold]{escape(str(report.resolve()))}[/]", soft_wrap=True)
+    if live is not None:
+        console.print(f"interactive report: [bold]{escape(str(live.resolve()))}[/]",
+                      soft_wrap=True)
     if worst_exit:
         err_console.print(f"[bold red]{len(failures)} scenario(s) failed:[/] "
                           f"{escape(', '.join(failures))}", soft_wrap=True)
         raise typer.Exit(worst_exit)
+    missed = [f"{r.name}: {o.target.metric}" for r in results for o in r.targets if not o.passed]
+    if missed:
+        err_console.print(f"[bold red]{len(missed)} target(s) missed:[/] "
+                          f"{escape('; '.join(missed))}", soft_wrap=True)
+        raise typer.Exit(EXIT_TARGET_FAILED)
 
 
 @app.command()
@@ -205,10 +251,41 @@ def run(
         folder = (out / name).resolve()
         console.print(f"[green]{escape(name)}[/] done in {result.wall_time_s:.1f} s")
         console.print(escape(_headline(name, result.metrics)))
+        if result.targets:
+            console.print(_targets_table([result]))
         console.print(f"metrics: [bold]{escape(str(folder / 'metrics.json'))}[/]", soft_wrap=True)
         for fig_name, path in result.figures.items():
             console.print(f"figure {escape(fig_name)}: {escape(str(Path(path).resolve()))}",
                           soft_wrap=True)
+
+
+@app.command("report")
+def report_command(
+    out: Annotated[Path, typer.Argument(help="folder written by 'motorbase demo' or 'run'")],
+    interactive: Annotated[bool, typer.Option(
+        help="also write report_interactive.html (extra motorbase[report]: plotly)")] = True,
+    embed: Annotated[bool, typer.Option(help="embed figures in report.html (else link)")] = True,
+) -> None:
+    """Write OUT/report.html (and the interactive one) again from the runs saved in OUT."""
+    from .report import load_results, write_report
+    from .scenarios import scenario_title
+
+    with _cli_errors():
+        results = load_results(out)
+        titles = {r.name: scenario_title(r.name) for r in results if r.name in _names()}
+        path = write_report(results, out, embed=embed, titles=titles)
+        live = _write_interactive(results, out, {}, titles) if interactive else None
+    console.print(_targets_table(results))
+    console.print(f"report: [bold]{escape(str(path.resolve()))}[/]", soft_wrap=True)
+    if live is not None:
+        console.print(f"interactive report: [bold]{escape(str(live.resolve()))}[/]",
+                      soft_wrap=True)
+
+
+def _names() -> list[str]:
+    from .scenarios import scenario_names
+
+    return scenario_names()
 
 
 @app.command("scenarios")

@@ -152,6 +152,15 @@ class ScenarioResult:
         Scenario name (filled in by :func:`run_scenario`).
     wall_time_s : float, optional
         Wall-clock time of ``run`` (filled in by :func:`run_scenario`).
+    targets : tuple of TargetOutcome
+        The scenario's targets evaluated on ``metrics`` (filled in by :func:`run_scenario`).
+    small : bool
+        Whether the run started from ``SMALL_CONFIG`` (filled in by :func:`run_scenario`).
+    config : dict
+        The resolved configuration the scenario ran with (filled in by :func:`run_scenario`).
+    series : dict of str to dict, optional
+        Data of the interactive report's figures (trajectories, the database per level), in
+        the format of :mod:`motorbase.report.interactive`; written to ``series.json``.
     """
 
     metrics: dict[str, Any]
@@ -159,6 +168,9 @@ class ScenarioResult:
     name: str = ""
     wall_time_s: float | None = None
     targets: tuple[TargetOutcome, ...] = ()
+    small: bool = False
+    config: dict[str, Any] = field(default_factory=dict)
+    series: dict[str, Any] = field(default_factory=dict)
 
     @property
     def passed(self) -> bool:
@@ -299,10 +311,13 @@ def run_scenario(name: str, out_root: str | Path, config: Mapping[str, Any] | No
                              "not a ScenarioResult")
     outcomes = tuple(evaluate_targets(list(getattr(module, "TARGETS", ())), result.metrics,
                                       small=small))
-    result = replace(result, name=name, wall_time_s=wall, targets=outcomes)
+    result = replace(result, name=name, wall_time_s=wall, targets=outcomes, small=small,
+                     config=resolved)
     metrics_out = dict(result.metrics)
     metrics_out["targets"] = [o.to_dict() for o in outcomes]
     write_json_atomic(out_dir / "metrics.json", to_jsonable(metrics_out))
+    if result.series:
+        write_json_atomic(out_dir / "series.json", to_jsonable(result.series))
     write_json_atomic(out_dir / "run.json", to_jsonable({
         "scenario": name, "small": small, "config": resolved, "wall_time_s": wall,
         "motorbase_version": __version__,

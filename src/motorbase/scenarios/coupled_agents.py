@@ -1,6 +1,6 @@
 """Coupled agents: a spring-coupled DMP pair carries a tray past an obstacle and learns to help.
 
-Reproduces D2.2.1 sec. 2.5 / Fig. 2.3 (Kulvicius et al. 2013) in simulation (metres, seconds,
+Reproduces Kulvicius et al. (2013) in simulation (metres, seconds,
 newtons, unit masses). Two agents 0.4 m apart carry an object (spring ``k``, rest length ``d``)
 along curved paths; each plan is a :class:`~motorbase.primitives.modified_dmp.ModifiedDMP`
 fitted to a synthetic demonstration. The "human" (agent 2) replays a plan that avoids a bar:
@@ -42,13 +42,43 @@ from ..agents import (
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
 from ..primitives.modified_dmp import ModifiedDMP
-from ._base import ProgressCallback, ScenarioResult, merge_config
+from ._base import ProgressCallback, ScenarioResult, Target, merge_config
 
-__all__ = ["DEFAULT_CONFIG", "HEADLINE", "SMALL_CONFIG", "TITLE", "run"]
+__all__ = ["TARGETS", "ABOUT", "CAPTIONS", "DEFAULT_CONFIG", "HEADLINE", "SMALL_CONFIG", "TITLE", "run"]
 
 TITLE = "Coupled agents: spring-coupled DMP pair, obstacle avoidance, interaction learning"
 HEADLINE = ["displacement_ratio_last", "force_reduction_pct", "trials_to_10pct",
             "equilibrium_rel_error_max"]
+
+TARGETS = [
+    Target("equilibrium_rel_error_max", "<=", 1e-6, "issue 7 (Kulvicius et al. 2013, eq. 2.1-2.5)",
+           "simulated end positions against the analytical shared fixed point"),
+    Target("stability_max_real_part_per_s", "<", 0.0, "issue 7 (Kulvicius et al. 2013)",
+           "largest real part of the linearisation's eigenvalues"),
+    Target("k0_reproduction_error_m", "<=", 1e-9, "issue 7",
+           "spring k = 0: the pair equals two independent DMPs"),
+    Target("trials_to_10pct", "<=", 5, "issue 7 (Kulvicius et al. 2013: 3 trials on hardware)",
+           "first trial whose peak displacement is below 10 % of trial T0's"),
+    Target("force_reduction_pct", ">=", 50.0, "issue 7 (Kulvicius et al. 2013)",
+           "peak spring force after learning, reduction against T0"),
+]
+ABOUT = (
+    "Simulates the tightly coupled agents of Kulvicius et al. (2013): two DMP agents carry a "
+    "tray (a linear spring, metres, newtons, unit masses); the partner avoids an obstacle with "
+    "a potential field and the robot learns an interaction term from the displacement D and the "
+    "force F, with learning rate mu = 0.04. Trial T0 is the control without learning; per-trial "
+    "lists follow it. Figures: D, F, rho and u^I over the trials, planned and actual paths, the "
+    "simulated against the analytical equilibrium over the spring stiffness, and the learning "
+    "curves of the rule variants.")
+CAPTIONS = {
+    "interaction_signals": "Interaction learning over consecutive trials: displacement D (m), "
+                           "spring force F (N), weight rho and the learned term u^I.",
+    "paths": "Planned and actual paths of both agents and the tray per trial, x and y in m, "
+             "with the obstacle.",
+    "equilibrium": "Final separation and relative end-position error against the analytical "
+                   "equilibrium over the spring stiffness k (N/m).",
+    "variants": "Peak displacement over trials, relative to T0, for the learning-rule variants.",
+}
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "dt": 1e-3, "tau": 2.0, "duration": 2.5,          # s: movement time, trial length
@@ -191,7 +221,7 @@ def _planned_paths(s: dict[str, Any], learner: InteractionLearner, human: str) -
 
 def _plot_signals(learner: InteractionLearner, dt: float, dof: int, out: Path) -> Path:
     fig, axes = viz.new_figure(4, 1, size=(10.0, 8.0), sharex=True,
-                               title="Interaction learning (cf. D2.2.1 Fig. 2.3 A), robot, "
+                               title="Interaction learning (as in Kulvicius et al. 2013), robot, "
                                      f"{'XY'[dof]} coordinate")
     series = [("D (mm)", lambda r: 1e3 * r.displacement[:, 0, dof]),
               ("F (N)", lambda r: r.force[:, 0, dof]), ("rho (-)", lambda r: r.rho[:, 0, dof]),
@@ -216,7 +246,7 @@ def _plot_paths(s: dict[str, Any], rollouts, planned, out: Path) -> Path:
     rows = int(np.ceil(len(rollouts) / cols))
     fig, axes = viz.new_figure(rows, cols, size=(4.2 * cols, 3.2 * rows), sharex=True, sharey=True,
                                title="Planned (dashed) and actual (solid) paths per trial "
-                                     "(cf. Fig. 2.3 B)")
+                                     "(as in Kulvicius et al. 2013)")
     box = s["field"].obstacles[0]
     for i, ax in enumerate(axes.ravel()):
         if i >= len(rollouts):

@@ -1,6 +1,6 @@
 """Discovery: new reaching movements found by search in a database of 30 demonstrations.
 
-Deniša & Ude 2015 (seed §2.1; spec §2.8 generator with known combinatorics). A planar
+Deniša & Ude 2015, with a generator of known combinatorics. A planar
 workspace (m) has two obstacles with a gap (the *hub*) between them. ``n_starts`` start
 regions lie on the left and ``n_series x per_series`` object positions (goals) on the right.
 Demonstration ``(s, j)`` -- series s, object j -- is a rest-to-rest minimum-jerk movement
@@ -61,9 +61,10 @@ from ..database.search import SearchIndex
 from ..database.synthesize import peak_jerk, synthesize
 from ..errors import MissingExtraError, ParameterError
 from ..generalize import Generalizer
-from ._base import ProgressCallback, ScenarioResult, merge_config
+from ._base import ProgressCallback, ScenarioResult, Target, merge_config
+from ._series import database_series
 
-__all__ = [
+__all__ = ["TARGETS", "ABOUT", "CAPTIONS", 
     "DEFAULT_CONFIG",
     "HEADLINE",
     "SMALL_CONFIG",
@@ -73,9 +74,38 @@ __all__ = [
     "run",
 ]
 
-TITLE = "Discovery: 30 demonstrations -> new reaching movements by database search"
+TITLE = "Discovery: new reaching movements found by searching a database of demonstrations"
 HEADLINE = ["new_found", "expected_new", "goal_error_pct_max", "peak_jerk_ratio_max",
             "generalisation_rmse_pct_max", "lasa_new_movements"]
+
+TARGETS = [
+    Target("new_not_found", "==", 0, "issue 4 (Deniša & Ude 2015)",
+           "every undemonstrated start -> goal pair was connected"),
+    Target("new_found", ">=", 180, "issue 4 (Deniša & Ude 2015: 180 new movements from 30 "
+           "demonstrations)", "new movements found", small=False),
+    Target("goal_error_pct_max", "<=", 1.0, "issue 4 (Deniša & Ude 2015)",
+           "end of each new movement to its goal, % of the workspace size"),
+    Target("peak_jerk_ratio_max", "<=", 1.0, "issue 4 (Deniša & Ude 2015)",
+           "peak jerk of the new movements over the demonstrations' peak"),
+    Target("collisions", "==", 0, "issue 4", "new movements entering an obstacle"),
+    Target("generalisation_rmse_pct_max", "<", 2.0, "issue 4 (Deniša & Ude 2015)",
+           "held-out object positions, RMSE in % of the movement range", small=False),
+]
+ABOUT = (
+    "Reproduces the discovery experiment of Deniša & Ude (2015): 30 demonstrated reaching "
+    "movements go into a motion database (binary tree of clusters and transition graphs per "
+    "level); searching the graph finds start -> goal movements nobody demonstrated (7 x 30 - "
+    "30 = 180 at full size), joined with minimal jerk and encoded as primitives; statistical "
+    "generalisation then predicts held-out object positions. Percentages (suffix _pct) are of "
+    "the workspace size or the movement range. The LASA part (lasa_*) does the same on the real "
+    "handwriting data. Figures: demonstrations and new movements in the workspace, the tree and "
+    "graph per level, and movements found between LASA shapes.")
+CAPTIONS = {
+    "movements": "Demonstrated (grey) and newly found movements (colour) in the planar "
+                 "workspace (m) with the two obstacles.",
+    "tree_graph": "The database's cluster tree and transition graph at selected levels.",
+    "lasa_movements": "New movements found between LASA shapes (mm).",
+}
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "n_starts": 7, "n_series": 6, "per_series": 5,
@@ -266,7 +296,8 @@ def run(config: dict[str, Any] | None, out_dir: Path,
             metrics.update(_lasa_metrics(part, lc))
             if cfg["figures"]:
                 figures["lasa_movements"] = _lasa_figure(out_dir, part, lc["max_plotted"])
-    return ScenarioResult(metrics, figures)
+    series = database_series(index, demos, list(disc["found"].values()), units="m")
+    return ScenarioResult(metrics, figures, series=series)
 
 
 # ------------------------------------------------------------------- LASA part
@@ -413,7 +444,7 @@ def _figures(out_dir: Path, demos, found, index, cfg) -> dict[str, Path]:
 
     out: dict[str, Path] = {}
     fig, axes = viz.new_figure(1, 2, size=(11, 4.5), title="Demonstrations and new movements")
-    for ax, title in zip(axes[0], ("30 demonstrations", f"{len(found)} new movements")):
+    for ax, title in zip(axes[0], (f"{len(demos)} demonstrations", f"{len(found)} new movements")):
         obstacles(ax)
         ax.set_title(title)
     for d in demos:
@@ -432,6 +463,7 @@ def _figures(out_dir: Path, demos, found, index, cfg) -> dict[str, Path]:
                    alpha=0.6, label=f"level {lv} ({nodes.size} nodes)")
     ax.legend(fontsize="x-small")
     ax.set_title("node representatives per level")
+    ax.set(xlabel="x (m)", ylabel="y (m)")
     lv = tree._level(cfg["graph_level"])
     nodes = tree.level_nodes(lv)
     pmat = index.graphs.matrix(lv).tocoo()
@@ -444,6 +476,7 @@ def _figures(out_dir: Path, demos, found, index, cfg) -> dict[str, Path]:
             ax.plot([a[0], b[0]], [a[1], b[1]], color="0.3", lw=0.3 + 1.5 * p, alpha=0.7)
     ax.scatter(rep[nodes, 0], rep[nodes, 1], s=8, color=viz.PALETTE[1], zorder=3)
     ax.set_title(f"transition graph, level {lv}")
+    ax.set(xlabel="x (m)", ylabel="y (m)")
     ax.set_aspect("equal", adjustable="datalim")
     out["tree_graph"] = viz.save_figure(fig, out_dir / "tree_graph.png")
     return out

@@ -1,7 +1,7 @@
 """Handover: recognise a passer's partial motion online and answer with the receiver's motion.
 
-Reproduces D2.2.1 sec. 2.2 (Yamane, Revfi & Asfour 2013) in simulation, on the SYNTHETIC
-handover set of :mod:`motorbase.datasets.handover` (spec §3.6): ``n_per_object`` paired
+Reproduces Yamane, Revfi & Asfour (2013) in simulation, on the SYNTHETIC
+handover set of :mod:`motorbase.datasets.handover`: ``n_per_object`` paired
 recordings per object. Leave-one-clip-out: for every recording the paired database (tree +
 graphs on the passer's features, :func:`~motorbase.recognition.build_paired`) is built on all
 the others, and the held-out passer is replayed frame by frame through a
@@ -32,13 +32,49 @@ from ..datasets.handover import make_handover_set, make_rest_clip
 from ..recognition import Recognizer, build_paired
 from ..recognition.classify import evaluate_classifier
 from ..recognition.evaluation import ClipResult, leave_one_out, summarize
-from ._base import ProgressCallback, ScenarioResult, merge_config
+from ._base import ProgressCallback, ScenarioResult, Target, merge_config
 
-__all__ = ["DEFAULT_CONFIG", "HEADLINE", "SMALL_CONFIG", "TITLE", "run"]
+__all__ = ["TARGETS", "ABOUT", "CAPTIONS", "DEFAULT_CONFIG", "HEADLINE", "SMALL_CONFIG", "TITLE", "run"]
 
 TITLE = "Handover: online recognition of a passer and the robot's receiving motion (synthetic)"
 HEADLINE = ["onset_error_s_median", "final_hand_error_m_median",
             "object_correct_pct_after_30pct", "classification_accuracy_at_50pct"]
+
+TARGETS = [
+    Target("onset_error_s_median", "<=", 0.1, "issue 5 (Yamane, Revfi & Asfour 2013)",
+           "arm-extension onset, retrieved against true (median)"),
+    Target("final_hand_error_m_median", "<=", 0.05, "issue 5 (Yamane, Revfi & Asfour 2013)",
+           "final receiver hand position error (median)"),
+    Target("object_correct_pct_after_30pct", ">=", 90.0, "issue 5",
+           "frames with the right object once 30 % of the way is covered"),
+    Target("hand_config_correct_pct_after_30pct", ">=", 90.0, "issue 5",
+           "frames with the right hand configuration once 30 % of the way is covered",
+           small=False),
+    Target("rest_stream_max_hand_displacement_m", "<", 0.02, "issue 5",
+           "no spurious extension while the passer only rests"),
+    Target("classification_accuracy_at_50pct", ">=", 95.0, "issue 5",
+           "action classification on held-out clips with half of each clip seen", small=False),
+]
+ABOUT = (
+    "Reproduces the cooperative motion database of Yamane, Revfi & Asfour (2013) on a "
+    "clearly labelled synthetic handover set (metres, seconds): passer and receiver motions are "
+    "stored together; each held-out passer is replayed frame by frame, the recogniser finds "
+    "the matching node and the receiver motion that went with it, and a 4-DoF arm executes it. "
+    "per_clip lists every held-out recording. Figures: passer, true and retrieved receiver hand "
+    "over time; retrieved against true onset; grasp aperture (m) and wrist roll (rad) by "
+    "object; per-frame update latency; and the confusion matrix of action classification.")
+CAPTIONS = {
+    "motion": "One held-out recording per object: passer hand, true and retrieved receiver hand "
+              "(x, y, z in m over time); vertical lines mark the true and retrieved onsets.",
+    "onset_timing": "Retrieved against true arm-extension onset (s) and the histogram of their "
+                    "difference.",
+    "hand_configuration": "Grasp aperture (m) and wrist roll (rad) of the receiver, true and "
+                          "retrieved, by object, over time from the true onset.",
+    "latency": "Histogram of the per-frame update time (microseconds, log scale) with the "
+               "median and 99th percentile.",
+    "classification": "Action classification: confusion matrix with 50 % of each clip seen, and "
+                      "accuracy and confidence (%) over the fraction seen.",
+}
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "n_per_object": 20, "objects": ["cup", "box", "pen"], "dt": 0.01, "noise_m": 0.003,
@@ -135,6 +171,9 @@ def _plot_onsets(results: list[ClipResult], out: Path) -> Path:
     return viz.save_figure(fig, out)
 
 
+_CONFIG_LABELS = {"aperture": "grasp aperture [m]", "wrist_roll": "wrist roll [rad]"}
+
+
 def _plot_hand_config(results: list[ClipResult], columns: list[int], names: list[str],
                       out: Path) -> Path:
     fig, axes = viz.new_figure(1, len(columns), size=(5.0 * len(columns), 3.6),
@@ -149,7 +188,7 @@ def _plot_hand_config(results: list[ClipResult], columns: list[int], names: list
                         label=f"{obj} true" if k == 0 else None)
                 ax.plot(tau, r.retrieved_pose[:, col], "--", color=viz.PALETTE[c], lw=0.9,
                         label=f"{obj} retrieved" if k == 0 else None)
-        ax.set(xlabel="t - true onset [s]", ylabel=name)
+        ax.set(xlabel="t - true onset [s]", ylabel=_CONFIG_LABELS.get(name, name))
     axes[0, 0].legend(fontsize="x-small", ncol=2)
     return viz.save_figure(fig, out)
 

@@ -1,6 +1,6 @@
 """ILC: coupling terms learned by iterative learning control (Gams et al. 2014, T-RO 30(4)).
 
-Five experiments on the point-mass arms of :mod:`motorbase.sim.point_mass` (D2.2.1 spec 5.7),
+Five experiments on the point-mass arms of :mod:`motorbase.sim.point_mass`,
 and, when the ``sim`` extra is installed, the force and box tasks on two LWR 4-like arms in
 MuJoCo (:mod:`motorbase.sim.mujoco_arms`):
 
@@ -38,12 +38,43 @@ from ..core.trajectory import Trajectory
 from ..errors import MissingExtraError, ParameterError
 from ..primitives import DMP
 from ..sim.point_mass import BoxSpring, PointMassArms, Surface
-from ._base import ProgressCallback, ScenarioResult, merge_config
+from ._base import ProgressCallback, ScenarioResult, Target, merge_config
 
-__all__ = ["run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "wipe_task", "bimanual_task",
+__all__ = ["TARGETS", "ABOUT", "CAPTIONS", "run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "wipe_task", "bimanual_task",
            "obstacle_task", "mujoco_wipe_task", "mujoco_box_task"]
 
 TITLE = "ILC coupling: contact force, bimanual box, sensorless and time-scaled replay, obstacle"
+
+TARGETS = [
+    Target("wipe_force_reduction_pct", ">=", 90.0, "issue 6 (Gams et al. 2014, T-RO 30(4))",
+           "RMS contact-force error reduced within 10 repetitions"),
+    Target("wipe_monotone_after_first", "==", 1, "issue 6 (Gams et al. 2014)",
+           "force error non-increasing after the first repetition (1 = yes)"),
+    Target("replay_no_sensor_ratio", "<=", 2.0, "issue 6 (Gams et al. 2014)",
+           "replay without the force sensor, RMS over the learned residual"),
+    Target("bimanual_rel_rms_mm_final", "<", 1.0, "issue 6 (Gams et al. 2014)",
+           "relative position of the two arms after convergence"),
+    Target("bimanual_leader_reference_change_m", "==", 0.0, "issue 6",
+           "leader/follower (0, 1): the leader's trajectory is exactly its uncoupled DMP"),
+    Target("unstable_gain_detected_before_run", "==", 1, "issue 6 (lifted-system check)",
+           "a gain outside the convergence region is flagged before the run (1 = yes)"),
+]
+ABOUT = (
+    "Reproduces the coupling terms learned by iterative learning control of Gams et al. (2014): "
+    "a phase-indexed term added to a DMP is learned over repetitions so that a desired contact "
+    "force (10 N on a table of unknown height and tilt) or a relative position of two arms is "
+    "reached. The experiments run on point-mass arms and, with the sim extra, on two arms in "
+    "MuJoCo. Ratios compare an RMS error with the learned residual (1 = as good as during "
+    "learning). Figures: the RMS error over repetitions for each task, the force profiles of "
+    "the wiping task, the paths of the two-arm tasks, and MuJoCo frames.")
+CAPTIONS = {
+    "learning": "RMS error over ILC repetitions: contact force (N), bimanual and obstacle "
+                "relative position (mm).",
+    "wipe": "Normal force (N) over time and tool height (mm) along the table, before and after "
+            "learning.",
+    "pairs": "Leader and follower paths (m) of the bimanual box and the obstacle tasks.",
+    "mujoco_frames": "Rendered frames of the MuJoCo two-arm scene.",
+}
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "dt": 0.005, "tau": 2.0, "iterations": 10, "n_basis": 40,

@@ -31,12 +31,45 @@ from ..core.trajectory import Trajectory
 from ..datasets import lasa
 from ..errors import ParameterError
 from ..primitives import DMP
-from ._base import ProgressCallback, ScenarioResult, merge_config
+from ._base import ProgressCallback, ScenarioResult, Target, merge_config
+from ._series import path_trace
 
-__all__ = ["run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "HEADLINE"]
+__all__ = ["TARGETS", "ABOUT", "CAPTIONS", "run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "HEADLINE"]
 
-TITLE = "LASA handwriting: DMP reproduction and generalisation on 30 real shapes"
+TITLE = "LASA handwriting: DMP reproduction and generalisation on real recorded shapes"
 HEADLINE = ["rmse_mm_mean", "rmse_mm_max", "heldout_rmse_mm_mean", "fit_time_ms_mean"]
+
+TARGETS = [
+    Target("rmse_mm_mean", "<=", 0.01, "issue 2 (Ijspeert et al. 2013, DMP with 50 kernels)",
+           "mean reproduction RMSE over the shapes, goal = the demonstration's end"),
+    Target("rmse_mm_max", "<=", 0.05, "issue 2 (Ijspeert et al. 2013, DMP with 50 kernels)",
+           "worst shape's reproduction RMSE"),
+    Target("new_goal_end_error_mm_max", "<=", 0.5, "Ijspeert et al. 2013, Sec. 2.1 (goal "
+           "convergence)", "a shifted goal is reached at t = tau"),
+    Target("time_scaling_deviation_mm_max", "<=", 1e-6, "Ijspeert et al. 2013, eq. 1-2 "
+           "(temporal scaling by tau)", "rollout at k tau with step k dt equals the reproduction"),
+    Target("n_shapes", ">=", 30, "Khansari-Zadeh & Billard 2011 (the 30 LASA shapes)",
+           "every shape of the data set was fitted", small=False),
+]
+ABOUT = (
+    "Fits one discrete DMP (Ijspeert et al. 2013) with 50 kernels to one demonstration of each "
+    "shape of the LASA handwriting data set (Khansari-Zadeh & Billard 2011; real recordings, "
+    "positions in mm) and rolls it out again. The reproduction error is what the DMP adds; the "
+    "held-out error starts the same DMP from each of the other six demonstrations' start states "
+    "and compares with those demonstrations, so it measures how much people vary between "
+    "repetitions (tens of mm on some shapes, e.g. heldout_rmse_mm_max), not a fitting error. "
+    "Figures: the reproduction grid overlays demonstration (black) and rollout per shape; the "
+    "error bars show the per-shape RMSE on a log scale; the generalisation panels show new goals "
+    "(crosses), new start states and temporal scaling.")
+CAPTIONS = {
+    "reproduction": "Each LASA shape: the fitted demonstration and the DMP rollout from its start "
+                    "(x, y in mm).",
+    "errors": "Reproduction RMSE per shape (log scale, mm) and the error against the other six "
+              "demonstrations for two forcing scalings.",
+    "generalization": "One fitted DMP per row: new goals (crosses), starts of the other "
+                      "demonstrations, and rollouts at 0.5, 1 and 2 times the demonstrated "
+                      "duration.",
+}
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "shapes": "all",                     # "all" or a list of shape names
@@ -205,8 +238,9 @@ def _plot_generalization(items: list[tuple[dict[str, Any], dict[str, Any]]],
                          units="mm", axis_names=("x", "y"))
         for b, (path, goal) in enumerate(zip(g["paths"], g["goals"])):
             color = viz.PALETTE[(b + 2) % len(viz.PALETTE)]
+            offset = np.asarray(goal, dtype=float) - f["demo"].y[-1]
             viz.plot_path_2d(ax, path, color=color, lw=1.2, label_axes=False,
-                             label="DMP to new goals (x)" if b == 0 else None)
+                             label=f"goal moved by ({offset[0]:+.0f}, {offset[1]:+.0f}) mm")
             viz.mark_point(ax, goal, color=color)
         ax.set_title(f"{f['name']}: new goals", fontsize="medium")
         ax.legend(fontsize="small")
@@ -320,4 +354,23 @@ def run(config: dict[str, Any] | None, out_dir: Path,
         figures["generalization"] = _plot_generalization(items, out_dir)
     report(total, total, "done")
     metrics = _summary(fits, [g for _, g in items], cfg)
-    return ScenarioResult(metrics=metrics, figures=figures)
+    return ScenarioResult(metrics=metrics, figures=figures, series=_series(fits))
+
+
+def _series(fits: list[dict[str, Any]]) -> dict[str, Any]:
+    """Interactive figure: every demonstration of a shape and the DMP, one shape per slider step."""
+    traces = []
+    for f in fits:
+        others = [d for d in f["demos"] if d is not f["demo"]]
+        for k, d in enumerate(others):
+            traces.append(path_trace(d.y, "other demonstrations", step=f["name"],
+                                     color="#aaaaaa", width=1.0, showlegend=k == 0))
+        traces.append(path_trace(f["demo"].y, "fitted demonstration", step=f["name"],
+                                 color="#000000"))
+        traces.append(path_trace(f["repro"].y, "DMP rollout", step=f["name"], dash=True,
+                                 color="#D55E00"))
+    return {"trajectories": {
+        "title": "LASA shapes: demonstrations and the DMP rollout", "xlabel": "x (mm)",
+        "ylabel": "y (mm)", "equal": True, "step_label": "shape", "traces": traces,
+        "caption": "Pick a shape with the slider; zoom in to see the DMP (dashed) on the "
+                   "fitted demonstration (black) and the other six demonstrations (grey)."}}

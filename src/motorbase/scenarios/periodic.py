@@ -38,13 +38,52 @@ from ..primitives.frequency import estimate_period
 from ..primitives.periodic_cartesian import PeriodicCartesianDMP, pose_trajectory
 from ..primitives.rhythmic_dmp import RhythmicDMP, orbital_distance
 from ..primitives.transient_rhythmic_dmp import TransientRhythmicDMP
-from ._base import ProgressCallback, ScenarioResult, merge_config
+from ._base import ProgressCallback, ScenarioResult, Target, merge_config
+from ._series import time_traces
 
-__all__ = ["run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "HEADLINE", "wiping_demo"]
+__all__ = ["TARGETS", "ABOUT", "CAPTIONS", "run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "HEADLINE", "wiping_demo"]
 
 TITLE = "Periodic: wiping from rest -- transient and cycle in one DMP"
 HEADLINE = ["rmse_transient_rel", "rmse_steady_rel", "grid_orbital_distance_rel_max",
             "startup_rmse_rhythmic_rel"]
+
+TARGETS = [
+    Target("rmse_transient_rel", "<=", 0.05, "issue 3 (Ernesti et al. 2012)",
+           "reproduction RMSE over the start-up transient, relative to the amplitude"),
+    Target("rmse_steady_rel", "<=", 0.02, "issue 3 (Ernesti et al. 2012)",
+           "reproduction RMSE over steady wiping, relative to the amplitude"),
+    Target("grid_orbital_distance_rel_max", "<=", 0.01, "issue 3 (Ernesti et al. 2012, "
+           "limit-cycle attractor)", "from rest starts in +-2 amplitudes: distance to the cycle "
+           "after 5 periods"),
+    Target("period_error_rel", "<=", 0.01, "issue 3", "period estimated from the demonstration"),
+    Target("change_orbital_distance_rel", "<=", 0.01, "Ijspeert et al. 2013, Sec. 2.2 "
+           "(rhythmic DMP: period and amplitude as parameters)",
+           "after an online change of period and amplitude: distance to the exact new cycle"),
+    Target("startup_improvement_factor", ">=", 10, "issue 3 (Ernesti et al. 2012: the "
+           "standard rhythmic DMP cannot start from rest)",
+           "start-up RMSE of the standard rhythmic DMP over the learned transient DMP's"),
+]
+ABOUT = (
+    "Reproduces the idea of Ernesti et al. (2012): one DMP whose phase lives on a "
+    "two-dimensional limit cycle encodes both the start-up from rest (the transient) and the "
+    "periodic wiping pattern. The demonstration is synthetic (metres, seconds): it starts at "
+    "rest away from the table spot and ramps up a figure-8. Relative errors (suffix _rel) are "
+    "fractions of the amplitude (largest half peak-to-peak of the cycle, amplitude_m). "
+    "startup_rmse_rhythmic_rel (about 1.3) is the standard rhythmic DMP (Ijspeert et al. 2013) "
+    "started from the same rest state: it is the comparison the learned DMP beats, not a "
+    "failure. Figures: demonstration against rollout, the canonical (phase) system, "
+    "convergence from a grid of starts, and the response to a push and to a change of period "
+    "and amplitude.")
+CAPTIONS = {
+    "reproduction": "Demonstration (from rest, then wiping) against the rollout of the "
+                    "transient-rhythmic DMP, x and y in m over time in s.",
+    "canonical": "The two-dimensional canonical system: radius over time and the phase-plane "
+                 "orbits (dimensionless) from several starts.",
+    "convergence": "Rest starts on a grid of +-2 amplitudes: paths and distance to the learned "
+                   "cycle (m) over periods.",
+    "push_and_change": "A velocity push during wiping and an online change of period and "
+                       "amplitude: position (m) and deviation from the undisturbed motion.",
+}
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "period_s": 1.2, "dt_s": 0.004, "n_periods": 8, "transient_s": 2.5,
@@ -372,4 +411,15 @@ def run(config: dict[str, Any] | None, out_dir: Path,
     metrics["startup_improvement_factor"] = (start["startup_rmse_rhythmic_rel"]
                                              / max(rep["rmse_transient_rel"], 1e-300))
     metrics.update(cart)
-    return ScenarioResult(metrics=metrics, figures=figures)
+    series = {"reproduction": {
+        "title": "Wiping from rest: demonstration, learned DMP, standard rhythmic DMP",
+        "xlabel": "time (s)", "ylabel": "position (m)",
+        "caption": "x and y over time: the demonstration, the transient-rhythmic DMP's rollout "
+                   "(dashed) and the standard rhythmic DMP started from the same rest state; "
+                   "zoom into the first seconds to see the start-up.",
+        "traces": (time_traces(demo.t, demo.y, ["demonstration x", "demonstration y"])
+                   + time_traces(rep["out"].t, rep["out"].y, ["learned DMP x", "learned DMP y"],
+                                 dash=True)
+                   + time_traces(start["out"].t, start["out"].y,
+                                 ["rhythmic DMP x", "rhythmic DMP y"]))}}
+    return ScenarioResult(metrics=metrics, figures=figures, series=series)
