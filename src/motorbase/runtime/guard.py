@@ -1,14 +1,19 @@
 """Every streamed command checked against :class:`motorbase.Limits` before it is sent.
 
-A stream cannot be time-scaled after the fact, so the guard refuses instead: a command whose
-position leaves the workspace box, or whose velocity, acceleration or jerk (backward finite
-differences of the commanded positions over the command period ``dt``,
+A stream cannot be time-scaled after the fact, so the guard refuses instead: a command
+``(y_k, yd_k)`` is not sent when its position leaves the workspace box, or when its velocity,
+acceleration or jerk exceeds a bound by more than ``rtol``. The derivatives are those a
+robot receives, over the command period ``dt``:
 
-    v_k = (y_k - y_{k-1}) / dt,   a_k = (v_k - v_{k-1}) / dt,   j_k = (a_k - a_{k-1}) / dt,
+    v_k = max(|yd_k|, |y_k - y_{k-1}| / dt)      (commanded velocity, and the position step)
+    a_k = (yd_k - yd_{k-1}) / dt,                 j_k = (a_k - a_{k-1}) / dt
 
-with the state before the first command taken as the loop's start position at rest) exceeds
-its bound by more than ``rtol`` is not sent; :class:`~motorbase.runtime.StreamLoop` then stops
-safely from the last command that was sent. Nothing is clipped.
+The first command after :meth:`CommandGuard.reset` has no acceleration history and the
+second no jerk history: the plan's own start state is taken as given there (a primitive's
+``limits=`` checks the plan before it runs). Backward differences average over one period,
+so they differ from a plan's exact derivatives by O(dt); ``rtol`` (default 2 %) absorbs that
+for a plan that was time-scaled to sit exactly at a bound. :class:`~motorbase.runtime.
+StreamLoop` stops safely from the last command that was sent. Nothing is clipped.
 """
 
 from __future__ import annotations
@@ -34,12 +39,13 @@ class CommandGuard:
         Command period (s).
     y0 : ndarray, shape (D,)
         Position before the first command (at rest).
-    rtol : float, default 1e-6
-        Relative slack on every bound (rounding of the finite differences).
+    rtol : float, default 0.02
+        Relative slack on every derivative bound (finite differences vs. exact derivatives);
+        the workspace box is checked exactly.
     """
 
     def __init__(self, limits: Limits | None, dt: float, y0: np.ndarray,
-                 rtol: float = 1e-6) -> None:
+                 rtol: float = 0.02) -> None:
         self.limits = limits
         self.dt = float(dt)
         self.rtol = float(rtol)
@@ -56,6 +62,7 @@ class CommandGuard:
         self._y = np.asarray(y0, dtype=float).copy()
         self._v = np.zeros_like(self._y) if v0 is None else np.asarray(v0, dtype=float).copy()
         self._a = np.zeros_like(self._y)
+        self._history = 0 if v0 is None else 1
 
     @property
     def position(self) -> np.ndarray:
@@ -64,7 +71,7 @@ class CommandGuard:
 
     @property
     def velocity(self) -> np.ndarray:
-        """Finite-difference velocity of the last accepted command (D,)."""
+        """Commanded velocity of the last accepted command (D,)."""
         return self._v.copy()
 
     @property
@@ -76,10 +83,13 @@ class CommandGuard:
         """The bound array of ``kind`` ("velocity", "acceleration", "jerk") or None."""
         return self._bounds[kind]
 
-    def check(self, y: np.ndarray, t: float) -> InfeasibleMovementError | None:
-        """The violation ``y`` would cause at time ``t`` (s), or None (then ``y`` is accepted)."""
+    def check(self, y: np.ndarray, yd: np.ndarray, t: float) -> InfeasibleMovementError | None:
+        """The violation command ``(y, yd)`` would cause at time ``t`` (s), or None (then it
+        is accepted and becomes the guard's state)."""
         y = np.asarray(y, dtype=float)
-        if y.shape != self._y.shape or not np.all(np.isfinite(y)):
+        yd = np.asarray(yd, dtype=float)
+        if (y.shape != self._y.shape or yd.shape != self._y.shape
+                or not (np.all(np.isfinite(y)) and np.all(np.isfinite(yd)))):
             return InfeasibleMovementError(
                 f"command at t = {t:.4g} s is not a finite vector of {self._y.shape[0]} values: "
                 f"{np.array2string(y, precision=4)}", limit="finite", time_s=t)
@@ -90,9 +100,10 @@ class CommandGuard:
         if self._upper is not None and np.any(y > self._upper):
             d = int(np.argmax(y - self._upper))
             return self._error("workspace", d, t, float(y[d] - self._upper[d]), "above upper")
-        v = (y - self._y) / self.dt
-        a = (v - self._v) / self.dt
-        j = (a - self._a) / self.dt
+        step = np.abs(y - self._y) / self.dt
+        a = (yd - self._v) / self.dt if self._history >= 1 else np.zeros_like(yd)
+        j = (a - self._a) / self.dt if self._history >= 2 else np.zeros_like(yd)
+        v = np.maximum(np.abs(yd), step)
         for kind, value in zip(_KINDS, (v, a, j)):
             bound = self._bounds[kind]
             if bound is not None:
@@ -104,7 +115,8 @@ class CommandGuard:
             ratio = float(np.linalg.norm(v) / self._speed[0])
             if ratio > slack:
                 return self._error("speed", -1, t, ratio, "")
-        self._y, self._v, self._a = y.copy(), v, a
+        self._y, self._v, self._a = y.copy(), yd.copy(), a
+        self._history = min(self._history + 1, 2)
         return None
 
     def _error(self, kind: str, dim: int, t: float, amount: float,

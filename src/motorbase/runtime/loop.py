@@ -67,12 +67,14 @@ class StreamLoop:
     on_timeout : {"stop", "hold"}, default "stop"
     spin_us : float, default 300
         Busy-wait before each deadline (see :func:`~motorbase.runtime._clock.sleep_until`).
+    rtol : float, default 0.02
+        Slack of the derivative checks (:class:`~motorbase.runtime.guard.CommandGuard`).
     """
 
     def __init__(self, source: Any, controller: Any, sink: Any, rate_hz: float,
                  limits: Limits | None = None, *, overrun: str = "hold",
                  source_timeout: float | None = None, on_timeout: str = "stop",
-                 spin_us: float = 300.0) -> None:
+                 spin_us: float = 300.0, rtol: float = 0.02) -> None:
         if not (isinstance(rate_hz, (int, float)) and np.isfinite(rate_hz) and rate_hz > 0):
             raise ParameterError(f"StreamLoop: rate_hz must be a positive number, got {rate_hz!r}")
         if overrun not in OVERRUN_POLICIES:
@@ -106,6 +108,7 @@ class StreamLoop:
         self.overrun, self.on_timeout = overrun, on_timeout
         self.source_timeout = source_timeout
         self.spin_ns = int(spin_us * 1e3)
+        self.rtol = float(rtol)
         self._stop = threading.Event()
         self._obs_size: int | None = None
 
@@ -141,7 +144,8 @@ class StreamLoop:
         if n_ticks is not None:
             limit_ticks = int(n_ticks) if limit_ticks is None else min(limit_ticks, int(n_ticks))
         y0, _ = self.controller.start
-        guard = CommandGuard(self.limits, self.period, np.asarray(y0, dtype=float))
+        guard = CommandGuard(self.limits, self.period, np.asarray(y0, dtype=float),
+                             rtol=self.rtol)
         report = LoopReport(rate_hz=self.rate_hz)
         jitter, latency, cpu = [], [], []
         period_ns = int(round(self.period * 1e9))
@@ -183,7 +187,7 @@ class StreamLoop:
                             reason = "source-timeout"
                             break
                 y, yd = self.controller.step(obs)
-                violation = guard.check(y, t + self.period)
+                violation = guard.check(y, yd, t + self.period)
                 if violation is not None:
                     reason, report.error = "limit", str(violation)
                     break
@@ -206,7 +210,7 @@ class StreamLoop:
                     if missed and self.overrun == "skip":
                         for _ in range(int(missed)):
                             y, yd = self.controller.step(None)
-                            violation = guard.check(y, k * self.period + self.period)
+                            violation = guard.check(y, yd, k * self.period + self.period)
                             if violation is not None:
                                 reason, report.error = "limit", str(violation)
                                 break
@@ -238,7 +242,7 @@ class StreamLoop:
                 scheduled = t0 + (slot + i) * period_ns
                 wake = sleep_until(scheduled, self.spin_ns)
                 cpu0 = time.thread_time_ns()
-                guard.check(ys[i], t_last + (i + 1) * self.period)
+                guard.check(ys[i], vs[i], t_last + (i + 1) * self.period)
                 self.sink.write(t_last + (i + 1) * self.period, ys[i], vs[i])
                 done = now_ns()
                 jitter.append(wake - scheduled)

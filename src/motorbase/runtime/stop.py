@@ -39,7 +39,7 @@ def stop_profile(y0: np.ndarray, v0: np.ndarray, a0: np.ndarray, T: float, dt: f
     Returns
     -------
     y, v : ndarray, shape (n, D)
-        ``n = round(T / dt)``; the last two rows hold the end position with ``v = 0``.
+        ``n = round(T / dt)``; the last row has ``v = 0`` exactly.
     """
     n = max(1, int(round(T / dt)))
     T = n * dt
@@ -50,7 +50,7 @@ def stop_profile(y0: np.ndarray, v0: np.ndarray, a0: np.ndarray, T: float, dt: f
     v = v0 * (1.0 - 3.0 * s**2 + 2.0 * s**3) + a0 * T * (s - 2.0 * s**2 + s**3)
     v[-1] = 0.0
     # one more tick at the end position: the finite-difference velocity reaches 0 too
-    return np.vstack([y, y[-1:]]), np.vstack([v, v[-1:]])
+    return y, v
 
 
 def _first_guess(v0: np.ndarray, a0: np.ndarray, guard: CommandGuard, dt: float) -> float:
@@ -61,7 +61,7 @@ def _first_guess(v0: np.ndarray, a0: np.ndarray, guard: CommandGuard, dt: float)
         guesses.append(float(np.max(1.5 * v / acc + a / acc)))
     if jerk is not None:
         guesses.append(float(np.max(np.sqrt(6.0 * v / jerk) + 4.0 * a / jerk)))
-    if acc is None and jerk is None and np.any(v > 0):
+    if acc is None and jerk is None and np.any(v > 1e-9):
         guesses.append(DEFAULT_STOP_S)
     return max(guesses)
 
@@ -73,7 +73,7 @@ def plan_stop(guard: CommandGuard, dt: float, t: float, max_tries: int = 60
     Parameters
     ----------
     guard : CommandGuard
-        Holds the last command's position, velocity and acceleration (finite differences).
+        Holds the last command's position, velocity and acceleration.
     dt : float
         Command period (s).
     t : float
@@ -92,7 +92,7 @@ def plan_stop(guard: CommandGuard, dt: float, t: float, max_tries: int = 60
     for _ in range(max_tries):
         y, v = stop_profile(y0, v0, a0, T, dt)
         trial = copy.deepcopy(guard)
-        if all(trial.check(y[i], t + (i + 1) * dt) is None for i in range(y.shape[0])):
+        if all(trial.check(y[i], v[i], t + (i + 1) * dt) is None for i in range(y.shape[0])):
             return y, v, True
         T = math.ceil(1.25 * T / dt) * dt
     return y, v, False
