@@ -8,6 +8,7 @@ Commands::
     motorbase fit DEMO.npz|DEMO.csv -o prim.json [--n-basis 50] [--kind dmp] [--param K=V]
     motorbase rollout prim.json -o out.csv|out.npz [--goal 1,2] [--y0 0,0] [--tau S] [--dt S]
     motorbase bench [ARGS ...]                         benchmarks/bench_dmp.py (source checkout)
+    motorbase serve prim.json [--rate 250] [--transport stdout|bag|dds] [--topic T] [--limits L]
     motorbase db import PATH... [--db motorbase.db] [--kind K] [--label K=V] [--query 1,2]
     motorbase db build [--db] [--name default] [--split pca|kmeans] [--epsilon E] ...
     motorbase db info [--db]                           clips, groups, indexes and their params
@@ -44,6 +45,7 @@ from ._cli_common import (
     typer,
 )
 from .cli_db import db_app
+from .cli_runtime import register as _register_runtime
 from .errors import MotorbaseError, ParameterError
 
 __all__ = ["app", "main", "PRIMITIVE_KINDS", "EXIT_ERROR"]
@@ -304,6 +306,7 @@ def rollout(
 
 # ------------------------------------------------------------ db sub-app (motorbase.cli_db)
 app.add_typer(db_app, name="db")
+_register_runtime(app)
 
 
 def _find_benchmark() -> Path | None:

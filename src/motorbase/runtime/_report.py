@@ -50,7 +50,13 @@ class LoopReport:
     error : str
         The message of the limit violation / fault that ended the run ("" otherwise).
     final_velocity : ndarray, shape (D,)
-        Finite-difference velocity of the last command (0 after a safe stop).
+        Commanded velocity of the last command (0 after a safe stop).
+    wall_s : float
+        Wall-clock time of the run (s).
+    realtime : bool
+        The loop ran under ``SCHED_FIFO`` (``StreamLoop(priority=...)``).
+    notes : list of str
+        Anything the run could not do as asked (e.g. real-time scheduling refused).
     """
 
     rate_hz: float
@@ -68,6 +74,8 @@ class LoopReport:
     error: str = ""
     final_velocity: np.ndarray = field(default_factory=lambda: np.zeros(0))
     wall_s: float = 0.0
+    realtime: bool = False
+    notes: list[str] = field(default_factory=list)
 
     @property
     def n_ticks(self) -> int:
@@ -90,4 +98,5 @@ class LoopReport:
             "n_bad_messages": self.n_bad_messages, "n_stop_commands": self.n_stop_commands,
             "stop_reason": self.stop_reason, "error": self.error,
             "final_speed": float(np.linalg.norm(self.final_velocity)), "wall_s": self.wall_s,
+            "realtime": self.realtime, "notes": list(self.notes),
         }

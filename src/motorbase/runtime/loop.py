@@ -26,8 +26,11 @@ Policies (documented choices, never silent):
 
 from __future__ import annotations
 
+import contextlib
+import os
 import threading
 import time
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -69,12 +72,18 @@ class StreamLoop:
         Busy-wait before each deadline (see :func:`~motorbase.runtime._clock.sleep_until`).
     rtol : float, default 0.02
         Slack of the derivative checks (:class:`~motorbase.runtime.guard.CommandGuard`).
+    priority : int, optional
+        Run the loop thread under the real-time ``SCHED_FIFO`` policy at this priority
+        (1-99; Linux, needs root or ``CAP_SYS_NICE``) for the duration of :meth:`run`. When
+        the system refuses, the loop runs at normal priority and the report says so
+        (``LoopReport.realtime``).
     """
 
     def __init__(self, source: Any, controller: Any, sink: Any, rate_hz: float,
                  limits: Limits | None = None, *, overrun: str = "hold",
                  source_timeout: float | None = None, on_timeout: str = "stop",
-                 spin_us: float = 300.0, rtol: float = 0.02) -> None:
+                 spin_us: float = 300.0, rtol: float = 0.02,
+                 priority: int | None = None) -> None:
         if not (isinstance(rate_hz, (int, float)) and np.isfinite(rate_hz) and rate_hz > 0):
             raise ParameterError(f"StreamLoop: rate_hz must be a positive number, got {rate_hz!r}")
         if overrun not in OVERRUN_POLICIES:
@@ -109,6 +118,9 @@ class StreamLoop:
         self.source_timeout = source_timeout
         self.spin_ns = int(spin_us * 1e3)
         self.rtol = float(rtol)
+        if priority is not None and not (isinstance(priority, int) and 1 <= priority <= 99):
+            raise ParameterError(f"StreamLoop: priority must be an integer 1..99, got {priority!r}")
+        self.priority = priority
         self._stop = threading.Event()
         self._obs_size: int | None = None
 
@@ -130,6 +142,24 @@ class StreamLoop:
             return None
         return obs
 
+    @contextlib.contextmanager
+    def _scheduling(self, report: LoopReport) -> Iterator[None]:
+        if self.priority is None:
+            yield
+            return
+        try:
+            old = (os.sched_getscheduler(0), os.sched_getparam(0))
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
+            report.realtime = True
+        except (OSError, AttributeError) as exc:
+            report.realtime, old = False, None
+            report.notes.append(f"SCHED_FIFO refused ({exc}); ran at normal priority")
+        try:
+            yield
+        finally:
+            if old is not None:
+                os.sched_setscheduler(0, old[0], old[1])
+
     def run(self, duration: float | None = None, n_ticks: int | None = None) -> LoopReport:
         """Run until the controller is done, ``duration`` s or ``n_ticks`` ticks pass, the
         source times out or a stop is requested; then stop safely and close the sink.
@@ -138,6 +168,12 @@ class StreamLoop:
         -------
         LoopReport
         """
+        report = LoopReport(rate_hz=self.rate_hz)
+        with self._scheduling(report):
+            return self._run(report, duration, n_ticks)
+
+    def _run(self, report: LoopReport, duration: float | None,
+             n_ticks: int | None) -> LoopReport:
         if duration is not None and not duration > 0:
             raise ParameterError(f"StreamLoop.run: duration must be > 0 s, got {duration}")
         limit_ticks = None if duration is None else int(round(duration * self.rate_hz))
@@ -146,7 +182,6 @@ class StreamLoop:
         y0, _ = self.controller.start
         guard = CommandGuard(self.limits, self.period, np.asarray(y0, dtype=float),
                              rtol=self.rtol)
-        report = LoopReport(rate_hz=self.rate_hz)
         jitter, latency, cpu = [], [], []
         period_ns = int(round(self.period * 1e9))
         start_wall = time.perf_counter()
