@@ -26,6 +26,7 @@ SCENARIOS: dict[str, str] = {
     "ilc": "motorbase.scenarios.ilc",
     "discovery": "motorbase.scenarios.discovery",
     "handover": "motorbase.scenarios.handover",
+    "runtime": "motorbase.scenarios.runtime",
 }
 
 __all__ = ["SCENARIOS", "ScenarioResult", "Target", "TargetOutcome", "evaluate_targets", "ProgressCallback", "run_scenario", "get_scenario",
