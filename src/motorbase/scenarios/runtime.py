@@ -160,7 +160,9 @@ def _recognition(cfg: dict[str, Any], out_dir: Path, out: dict[str, Any]) -> Any
     writer.close()
     source = BagSource(bag, "/passer/markers")
     rate = float(cfg["recognizer_rate_hz"])
-    ctrl = RecognizerController(recognizer, RetargetStream(rate_hz=rate))
+    stream = RetargetStream(rate_hz=rate)
+    stream.reset(recognizer.rest_pose)          # the arm starts at the receiver's rest posture
+    ctrl = RecognizerController(recognizer, stream)
     sink = ListSink()
     report = StreamLoop(source, ctrl, sink, rate, priority=cfg["priority"],
                         source_timeout=0.5).run()
@@ -211,7 +213,9 @@ def _figures(out_dir: Path, runs: dict, in_proc: Any, rec_sink: Any) -> dict[str
     axes[0, 0].set_ylabel("y (mm)")
     axes[0, 0].set_aspect("equal", adjustable="datalim")
     axes[0, 0].legend(fontsize="small")
-    axes[0, 1].plot(rec_sink.t, rec_sink.y, lw=1)
+    for j in range(rec_sink.y.shape[1]):
+        axes[0, 1].plot(rec_sink.t, rec_sink.y[:, j], lw=1, label=f"joint {j + 1}")
+    axes[0, 1].legend(fontsize="small")
     axes[0, 1].set_xlabel("time (s)")
     axes[0, 1].set_ylabel("robot joint command (rad)")
     axes[0, 1].set_title("live recognition -> retargeted arm", fontsize="medium")
