@@ -186,3 +186,23 @@ def test_bad_arguments():
 def test_runner_period_must_match_the_rate(dmp):
     with pytest.raises(ParameterError, match="dt=1/rate_hz"):
         StreamLoop(None, PrimitiveController(dmp.runner(dt=0.004)), ListSink(), 500.0)
+
+
+def test_shuttle_runs_there_and_back_within_the_limits(dmp):
+    from motorbase.runtime import ShuttleController
+    from motorbase.runtime.plan import feasible_runner
+
+    demo = minimum_jerk(y0=[0.0, 0.0, 0.0], g=[0.3, 0.1, -0.2], duration=0.4, dt=0.002)
+    limits = Limits.from_demonstrations([demo])
+    _, plan, k = feasible_runner(dmp, 0.002, limits)
+    assert limits.check(plan).ok and k >= 1.0
+    # each leg starts with the DMP's own initial acceleration, a step against the previous
+    # leg's final one (a jerk of that step / dt at the junction); 25 % slower legs keep it
+    # within the jerk bound -- at k alone the loop refuses the junction (stop_reason "limit")
+    ctrl = ShuttleController(dmp, 0.002, tau=1.25 * k * dmp.tau_)
+    sink = ListSink()
+    report = StreamLoop(None, ctrl, sink, 500.0, limits=limits).run(n_ticks=3 * ctrl.leg_steps)
+    assert report.stop_reason == "duration" and ctrl.legs >= 2
+    assert np.max(np.abs(np.diff(sink.y, axis=0))) < 0.01          # continuous across legs
+    back = sink.y[2 * ctrl.leg_steps - 1]                            # end of the second leg
+    np.testing.assert_allclose(back, dmp.y0_, atol=0.01)

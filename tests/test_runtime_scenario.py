@@ -20,6 +20,8 @@ def test_runtime_scenario_small(tmp_path):
     assert m["dds_250hz_received"] == m["dds_250hz_sent"] > 1000       # reliable: every message
     assert m["dds_path_error_mm_max"] < 1e-9                         # the rollout, exactly
     assert m["final_speed_mm_s_max"] == 0.0
+    # there and back again for 2 s, every command within the derived limits
+    assert m["in_process_stop_reason"] == "duration" and m["in_process_legs"] >= 1
     assert m["recognition_messages"] == m["recognition_updates"] > 100
     assert m["recognition_bad_messages"] == 0
     written = json.loads((tmp_path / "runtime" / "metrics.json").read_text())

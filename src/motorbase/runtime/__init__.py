@@ -8,12 +8,13 @@ through Cyclone DDS with ROS 2 topic and type names (:mod:`.dds`, extra ``dds``)
 """
 
 from ._report import STOP_REASONS, LoopReport
-from .controllers import Controller, PrimitiveController, RecognizerController, RetargetController
+from .controllers import (Controller, PrimitiveController, RecognizerController,
+                          RetargetController, ShuttleController)
 from .guard import CommandGuard
 from .io import ArraySource, ListSink, StdoutSink
 from .loop import OVERRUN_POLICIES, TIMEOUT_POLICIES, StreamLoop
 from .stop import plan_stop, stop_profile
 
 __all__ = ["StreamLoop", "LoopReport", "STOP_REASONS", "OVERRUN_POLICIES", "TIMEOUT_POLICIES",
-           "Controller", "PrimitiveController", "RecognizerController", "RetargetController",
+           "Controller", "PrimitiveController", "ShuttleController", "RecognizerController", "RetargetController",
            "CommandGuard", "ArraySource", "ListSink", "StdoutSink", "plan_stop", "stop_profile"]

@@ -22,7 +22,8 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["Controller", "PrimitiveController", "RetargetController", "RecognizerController"]
+__all__ = ["Controller", "PrimitiveController", "ShuttleController", "RetargetController",
+           "RecognizerController"]
 
 
 class Controller(Protocol):
@@ -74,6 +75,40 @@ class PrimitiveController:
 
     def step(self, observation: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         y, yd = self.runner.step(self.coupling)
+        return np.asarray(y, dtype=float), np.asarray(yd, dtype=float)
+
+
+class ShuttleController:
+    """Run a primitive there and back again, for as long as the loop runs (soak tests).
+
+    Each leg is a fresh runner of ``primitive`` at period ``dt``: start -> goal, then back
+    to the start (``runner(y0=here, yd0=velocity here, goal=start)``), and so on; each leg
+    starts from the position and velocity where the last one ended, so both are continuous
+    across legs (the acceleration jumps by the difference between the last leg's final and
+    the new leg's initial acceleration; the loop's limit check sees it). Legs end after
+    ``(tau or primitive.tau_) / dt`` steps.
+    """
+
+    def __init__(self, primitive: Any, dt: float, tau: float | None = None) -> None:
+        self.primitive, self.dt, self.tau = primitive, float(dt), tau
+        first = primitive.runner(dt=self.dt, tau=tau)
+        self._ends = (np.asarray(first.y, dtype=float), np.asarray(primitive.goal_, dtype=float))
+        self.leg_steps = int(round((tau or primitive.tau_) / self.dt))
+        self.n_dims = int(self._ends[0].shape[0])
+        self._start = (self._ends[0].copy(), np.asarray(first.yd, dtype=float))
+        self.runner, self.legs = first, 0
+
+    @property
+    def start(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._start
+
+    def step(self, observation: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        if self.runner.n_steps >= self.leg_steps:
+            self.legs += 1
+            goal = self._ends[1] if self.legs % 2 == 0 else self._ends[0]
+            self.runner = self.primitive.runner(y0=self.runner.y, goal=goal, dt=self.dt,
+                                                tau=self.tau, yd0=self.runner.yd)
+        y, yd = self.runner.step()
         return np.asarray(y, dtype=float), np.asarray(yd, dtype=float)
 
 

@@ -10,8 +10,10 @@ Three parts, on this machine's loopback only (:func:`motorbase.runtime.dds.loopb
   (:mod:`motorbase.runtime.probe`). Reported: messages sent and received, one-way latency
   (send to arrival, shared monotonic clock) p50 / p99 / max, loop jitter, deadline misses
   per 10,000 ticks, and the largest difference between the received path and the rollout.
-* **In-process loop** -- the same plan at the highest rate into an in-process sink for
-  ``in_process_s`` seconds (the plan repeated): jitter and misses without a transport.
+* **In-process loop** -- the same primitive at the highest rate into an in-process sink for
+  ``in_process_s`` seconds, there and back again
+  (:class:`~motorbase.runtime.ShuttleController`), every command checked against the limits:
+  jitter and misses without a transport.
 * **Live recognition** -- a handover recording held out of the paired database (synthetic
   handover set, Yamane et al. 2013's setting) is written to a ROS 2 bag and replayed into the
   loop: each passer frame updates the :class:`~motorbase.recognition.Recognizer`, whose
@@ -107,25 +109,16 @@ def _dds_part(cfg: dict[str, Any], dmp: Any, limits: Any, out: dict[str, Any]) -
 
 
 def _in_process(cfg: dict[str, Any], dmp: Any, limits: Any, out: dict[str, Any]) -> Any:
-    from ..runtime import ListSink, PrimitiveController, StreamLoop
+    from ..runtime import ListSink, ShuttleController, StreamLoop
     from ..runtime.plan import feasible_runner
 
     rate = max(cfg["rates_hz"])
-    runner, plan, _ = feasible_runner(dmp, 1.0 / rate, limits)
+    _, _, k = feasible_runner(dmp, 1.0 / rate, limits)
     n = int(round(cfg["in_process_s"] * rate))
-
-    class Repeat(PrimitiveController):
-        """The plan over and over (each repetition from its start)."""
-
-        def step(self, observation):
-            i = self.runner.n_steps % (plan.n_steps - 1)
-            self.runner.n_steps  # noqa: B018 - the runner keeps counting
-            y, yd = plan.y[i + 1], plan.yd[i + 1]
-            self.runner.step()
-            return y, yd
-
+    # 25 % slower than feasible: each leg's start acceleration steps against the last leg's end
+    controller = ShuttleController(dmp, 1.0 / rate, tau=1.25 * k * dmp.tau_)
     sink = ListSink()
-    loop = StreamLoop(None, Repeat(runner), sink, rate, limits=None, priority=cfg["priority"])
+    loop = StreamLoop(None, controller, sink, rate, limits=limits, priority=cfg["priority"])
     report = loop.run(n_ticks=n)
     s = report.summary()
     out.update({"in_process_rate_hz": rate, "in_process_ticks": report.n_ticks,
@@ -134,7 +127,8 @@ def _in_process(cfg: dict[str, Any], dmp: Any, limits: Any, out: dict[str, Any])
                 "in_process_jitter_us_max": s["jitter_us"]["max"],
                 "in_process_cpu_us_p50": s["cpu_us"]["p50"],
                 "in_process_misses_per_10k": s["misses_per_10k"],
-                "in_process_realtime": s["realtime"]})
+                "in_process_realtime": s["realtime"], "in_process_legs": controller.legs + 1,
+                "in_process_stop_reason": s["stop_reason"]})
     return report
 
 
