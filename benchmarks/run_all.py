@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ORDER = ["dmp", "rhythmic", "database", "recognition", "agents"]
+ORDER = ["dmp", "rhythmic", "database", "recognition", "agents", "runtime"]
 
 
 def sections() -> list[tuple[str, Path]]:
