@@ -174,3 +174,29 @@ def test_bag_record_and_replay_round_trip(tmp_path):
         BagSink(tmp_path / "cmd", "/cmd")
     with pytest.raises(DatasetError, match="no topic"):
         BagSource(tmp_path / "cmd", "/other")
+
+
+def test_serve_cli_streams_to_stdout_and_a_bag(tmp_path):
+    import json as _json
+
+    from typer.testing import CliRunner
+
+    from motorbase import Limits
+    from motorbase.cli import app
+
+    demo = minimum_jerk(y0=[0.0, 0.0], g=[0.3, 0.1], duration=0.3, dt=0.002)
+    DMP(n_basis=15).fit(demo).save(tmp_path / "p.json")
+    (tmp_path / "l.json").write_text(_json.dumps(Limits.from_demonstrations([demo]).to_dict()))
+    runner = CliRunner()
+    res = runner.invoke(app, ["serve", str(tmp_path / "p.json"), "--rate", "250",
+                              "--limits", str(tmp_path / "l.json")])
+    assert res.exit_code == 0, res.output
+    rows = [r for r in res.stdout.splitlines() if r and r[0].isdigit()]
+    values = np.array([[float(v) for v in r.split(",")] for r in rows])
+    assert values.shape[1] == 5 and np.all(values[-1, 3:] == 0.0)    # t, y(2), yd(2); at rest
+    res = runner.invoke(app, ["serve", str(tmp_path / "p.json"), "--transport", "bag",
+                              "--bag", str(tmp_path / "bag"), "--msgtype", "joint-state"])
+    assert res.exit_code == 0, res.output
+    assert len(BagSource(tmp_path / "bag", "/forward_position_controller/commands").t) > 70
+    res = runner.invoke(app, ["serve", str(tmp_path / "p.json"), "--transport", "bag"])
+    assert res.exit_code == 2 and "--bag" in res.output

@@ -88,6 +88,8 @@ def serve(
     overrun: Annotated[str, typer.Option("--overrun", help="hold | skip | stop")] = "hold",
     wait: Annotated[float, typer.Option(
         "--wait", help="dds: seconds to wait for a subscriber (0: don't)")] = 0.0,
+    priority: Annotated[Optional[int], typer.Option(
+        "--priority", help="run the loop under SCHED_FIFO at this priority (1-99)")] = None,
 ) -> None:
     """Stream a primitive at a fixed rate; print the latency / deadline summary at the end."""
     with _cli_errors():
@@ -111,7 +113,7 @@ def serve(
             if not sink.wait_for_subscribers(1, wait):
                 err_console.print(f"no subscriber on {topic} after {wait:g} s; streaming anyway")
         loop = StreamLoop(None, PrimitiveController(runner, n_steps=plan.n_steps - 1), sink,
-                          rate, limits=lim, overrun=overrun)
+                          rate, limits=lim, overrun=overrun, priority=priority)
         report = loop.run(duration=duration)
         print_summary(report, f"motorbase serve {primitive.name} ({transport})")
         if report.stop_reason == "limit":
