@@ -11,10 +11,11 @@ from ._report import STOP_REASONS, LoopReport
 from .controllers import (Controller, PrimitiveController, RecognizerController,
                           RetargetController, ShuttleController)
 from .guard import CommandGuard
-from .io import ArraySource, ListSink, StdoutSink
+from .io import ArraySource, ListSink, QueueSource, StdoutSink
 from .loop import OVERRUN_POLICIES, TIMEOUT_POLICIES, StreamLoop
 from .stop import plan_stop, stop_profile
 
 __all__ = ["StreamLoop", "LoopReport", "STOP_REASONS", "OVERRUN_POLICIES", "TIMEOUT_POLICIES",
            "Controller", "PrimitiveController", "ShuttleController", "RecognizerController", "RetargetController",
-           "CommandGuard", "ArraySource", "ListSink", "StdoutSink", "plan_stop", "stop_profile"]
+           "CommandGuard", "ArraySource", "QueueSource", "ListSink", "StdoutSink", "plan_stop",
+           "stop_profile"]

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
 
-__all__ = ["ArraySource", "ListSink", "StdoutSink"]
+__all__ = ["ArraySource", "QueueSource", "ListSink", "StdoutSink"]
 
 
 class ArraySource:
@@ -112,3 +112,34 @@ class StdoutSink:
 
     def close(self) -> None:
         self.stream.flush()
+
+
+class QueueSource:
+    """Observations pushed from another thread (e.g. a ROS 2 subscription callback).
+
+    ``push(values)`` is thread-safe; ``read(t)`` returns the newest pushed observation since
+    the last read (older ones are dropped, as with a subscriber queue of one) or None.
+    ``close()`` marks the source exhausted.
+    """
+
+    def __init__(self) -> None:
+        import threading
+
+        self._lock = threading.Lock()
+        self._latest: np.ndarray | None = None
+        self.n_pushed = 0
+        self.exhausted = False
+
+    def push(self, values: ArrayLike) -> None:
+        arr = np.asarray(values, dtype=float).reshape(-1)
+        with self._lock:
+            self._latest = arr
+            self.n_pushed += 1
+
+    def close(self) -> None:
+        self.exhausted = True
+
+    def read(self, t: float) -> np.ndarray | None:
+        with self._lock:
+            latest, self._latest = self._latest, None
+        return latest
