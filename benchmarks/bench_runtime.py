@@ -50,7 +50,7 @@ def _controller(dmp, limits, rate):
     from motorbase.runtime.plan import feasible_runner
 
     _, _, k = feasible_runner(dmp, 1.0 / rate, limits)
-    return ShuttleController(dmp, 1.0 / rate, tau=1.25 * k * dmp.tau_)
+    return ShuttleController(dmp, 1.0 / rate, tau=k * dmp.tau_)
 
 
 def in_process(rate, ticks, priority):

@@ -157,8 +157,8 @@ def test_stop_profile_is_the_analytic_hermite_ramp():
 
 
 def test_plan_stop_finds_the_shortest_compliant_stop():
-    guard = CommandGuard(Limits(acceleration=2.0, jerk=50.0), 0.002, np.zeros(1))
-    guard.check(np.array([0.0]), np.array([0.5]), 0.0)           # moving at 0.5 units/s
+    guard = CommandGuard(Limits(acceleration=2.0, jerk=50.0), 0.002, np.zeros(1),
+                         v0=np.array([0.5]))                     # moving at 0.5 units/s
     y, v, ok = plan_stop(guard, 0.002, 0.0)
     T = y.shape[0] * 0.002
     assert ok and v[-1, 0] == 0.0
@@ -196,10 +196,7 @@ def test_shuttle_runs_there_and_back_within_the_limits(dmp):
     limits = Limits.from_demonstrations([demo])
     _, plan, k = feasible_runner(dmp, 0.002, limits)
     assert limits.check(plan).ok and k >= 1.0
-    # each leg starts with the DMP's own initial acceleration, a step against the previous
-    # leg's final one (a jerk of that step / dt at the junction); 25 % slower legs keep it
-    # within the jerk bound -- at k alone the loop refuses the junction (stop_reason "limit")
-    ctrl = ShuttleController(dmp, 0.002, tau=1.25 * k * dmp.tau_)
+    ctrl = ShuttleController(dmp, 0.002, tau=k * dmp.tau_)
     sink = ListSink()
     report = StreamLoop(None, ctrl, sink, 500.0, limits=limits).run(n_ticks=3 * ctrl.leg_steps)
     assert report.stop_reason == "duration" and ctrl.legs >= 2

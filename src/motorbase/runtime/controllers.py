@@ -84,16 +84,18 @@ class ShuttleController:
     Each leg is a fresh runner of ``primitive`` at period ``dt``: start -> goal, then back
     to the start (``runner(y0=here, yd0=velocity here, goal=start)``), and so on; each leg
     starts from the position and velocity where the last one ended, so both are continuous
-    across legs (the acceleration jumps by the difference between the last leg's final and
-    the new leg's initial acceleration; the loop's limit check sees it). Legs end after
-    ``(tau or primitive.tau_) / dt`` steps.
+    across legs. A leg lasts ``settle`` times the primitive's duration, so that it has come
+    to rest at its goal; the acceleration still steps by the new leg's initial acceleration
+    (a DMP starts with ``ydd(0) = (alpha_z beta_z (g - y0) + f(1)) / tau^2``, small for a
+    demonstration that started at rest), which the loop's limit check sees.
     """
 
-    def __init__(self, primitive: Any, dt: float, tau: float | None = None) -> None:
+    def __init__(self, primitive: Any, dt: float, tau: float | None = None,
+                 settle: float = 1.5) -> None:
         self.primitive, self.dt, self.tau = primitive, float(dt), tau
         first = primitive.runner(dt=self.dt, tau=tau)
         self._ends = (np.asarray(first.y, dtype=float), np.asarray(primitive.goal_, dtype=float))
-        self.leg_steps = int(round((tau or primitive.tau_) / self.dt))
+        self.leg_steps = int(round(float(settle) * (tau or primitive.tau_) / self.dt))
         self.n_dims = int(self._ends[0].shape[0])
         self._start = (self._ends[0].copy(), np.asarray(first.yd, dtype=float))
         self.runner, self.legs = first, 0

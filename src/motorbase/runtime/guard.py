@@ -8,9 +8,10 @@ robot receives, over the command period ``dt``:
     v_k = max(|yd_k|, |y_k - y_{k-1}| / dt)      (commanded velocity, and the position step)
     a_k = (yd_k - yd_{k-1}) / dt,                 j_k = (a_k - a_{k-1}) / dt
 
-The first command after :meth:`CommandGuard.reset` has no acceleration history and the
-second no jerk history: the plan's own start state is taken as given there (a primitive's
-``limits=`` checks the plan before it runs). Backward differences average over one period,
+The state before the first command is the robot's: at ``y0`` with velocity ``v0`` (default
+at rest) and zero acceleration, so a plan that starts with a step in acceleration (a DMP
+from rest does: ``ydd(0) = (alpha_z beta_z (g - y0) + f(1)) / tau^2``) is charged the jerk
+``ydd(0) / dt`` of that step. Backward differences average over one period,
 so they differ from a plan's exact derivatives by O(dt); ``rtol`` (default 2 %) absorbs that
 for a plan that was time-scaled to sit exactly at a bound. :class:`~motorbase.runtime.
 StreamLoop` stops safely from the last command that was sent. Nothing is clipped.
@@ -38,14 +39,16 @@ class CommandGuard:
     dt : float
         Command period (s).
     y0 : ndarray, shape (D,)
-        Position before the first command (at rest).
+        Position before the first command.
+    v0 : ndarray, shape (D,), optional
+        Velocity before the first command (default at rest).
     rtol : float, default 0.02
         Relative slack on every derivative bound (finite differences vs. exact derivatives);
         the workspace box is checked exactly.
     """
 
     def __init__(self, limits: Limits | None, dt: float, y0: np.ndarray,
-                 rtol: float = 0.02) -> None:
+                 rtol: float = 0.02, v0: np.ndarray | None = None) -> None:
         self.limits = limits
         self.dt = float(dt)
         self.rtol = float(rtol)
@@ -55,14 +58,13 @@ class CommandGuard:
         self._speed = None if limits is None else limits.bound("speed", n)
         self._lower = None if limits is None else limits.bound("lower", n)
         self._upper = None if limits is None else limits.bound("upper", n)
-        self.reset(y0)
+        self.reset(y0, v0)
 
     def reset(self, y0: np.ndarray, v0: np.ndarray | None = None) -> None:
         """Restart from position ``y0`` with velocity ``v0`` (default at rest)."""
         self._y = np.asarray(y0, dtype=float).copy()
         self._v = np.zeros_like(self._y) if v0 is None else np.asarray(v0, dtype=float).copy()
         self._a = np.zeros_like(self._y)
-        self._history = 0 if v0 is None else 1
 
     @property
     def position(self) -> np.ndarray:
@@ -101,8 +103,8 @@ class CommandGuard:
             d = int(np.argmax(y - self._upper))
             return self._error("workspace", d, t, float(y[d] - self._upper[d]), "above upper")
         step = np.abs(y - self._y) / self.dt
-        a = (yd - self._v) / self.dt if self._history >= 1 else np.zeros_like(yd)
-        j = (a - self._a) / self.dt if self._history >= 2 else np.zeros_like(yd)
+        a = (yd - self._v) / self.dt
+        j = (a - self._a) / self.dt
         v = np.maximum(np.abs(yd), step)
         for kind, value in zip(_KINDS, (v, a, j)):
             bound = self._bounds[kind]
@@ -116,7 +118,6 @@ class CommandGuard:
             if ratio > slack:
                 return self._error("speed", -1, t, ratio, "")
         self._y, self._v, self._a = y.copy(), yd.copy(), a
-        self._history = min(self._history + 1, 2)
         return None
 
     def _error(self, kind: str, dim: int, t: float, amount: float,

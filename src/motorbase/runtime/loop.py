@@ -179,9 +179,9 @@ class StreamLoop:
         limit_ticks = None if duration is None else int(round(duration * self.rate_hz))
         if n_ticks is not None:
             limit_ticks = int(n_ticks) if limit_ticks is None else min(limit_ticks, int(n_ticks))
-        y0, _ = self.controller.start
+        y0, v0 = self.controller.start
         guard = CommandGuard(self.limits, self.period, np.asarray(y0, dtype=float),
-                             rtol=self.rtol)
+                             rtol=self.rtol, v0=np.asarray(v0, dtype=float))
         jitter, latency, cpu = [], [], []
         period_ns = int(round(self.period * 1e9))
         start_wall = time.perf_counter()

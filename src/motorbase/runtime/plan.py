@@ -1,12 +1,15 @@
 """A primitive's plan made feasible before it is streamed.
 
 A stream cannot be slowed down after it has started, so :func:`feasible_runner` checks the
-whole plan first: the rollout at the loop's period is checked against the limits
-(:meth:`motorbase.Limits.check`); when it is too fast, the primitive's time constant is
-stretched uniformly, ``tau' = k tau`` with ``k = max(1, r_v, sqrt(r_a), cbrt(r_j))`` (see
-:mod:`motorbase.core.limits`), and the stretched rollout is checked again (the discrete
-system at a fixed period is not exactly self-similar, so ``k`` is raised by 1 % until it
-passes). A workspace violation cannot be repaired by time and raises.
+whole plan first, exactly as the loop will check its commands: the rollout at the loop's
+period goes through a :class:`~motorbase.runtime.guard.CommandGuard` that starts from the
+plan's start state with zero acceleration (so the step in acceleration a DMP makes at its
+start is charged as jerk ``ydd(0) / dt``), and through :meth:`motorbase.Limits.check` (central
+differences); both must pass. When a bound is broken the primitive's time
+constant is stretched uniformly, ``tau' = k tau`` with the stretch the violation asks for
+(``r``, ``sqrt(r)``, ``cbrt(r)`` for velocity, acceleration and jerk; see
+:mod:`motorbase.core.limits`), at least 1 %, and the plan is checked again. A workspace
+violation cannot be repaired by time and raises.
 """
 
 from __future__ import annotations
@@ -18,8 +21,18 @@ from numpy.typing import ArrayLike
 
 from ..core.limits import Limits
 from ..errors import InfeasibleMovementError, ParameterError
+from .guard import CommandGuard
 
 __all__ = ["feasible_runner"]
+
+
+def _first_violation(plan: Any, limits: Limits, dt: float) -> InfeasibleMovementError | None:
+    guard = CommandGuard(limits, dt, plan.y[0], v0=plan.yd[0])
+    for i in range(1, plan.n_steps):
+        violation = guard.check(plan.y[i], plan.yd[i], float(plan.t[i]))
+        if violation is not None:
+            return violation
+    return None
 
 
 def feasible_runner(primitive: Any, dt: float, limits: Limits | None = None,
@@ -62,16 +75,21 @@ def feasible_runner(primitive: Any, dt: float, limits: Limits | None = None,
         check = limits.check(plan)
         if not check.in_workspace:
             raise check.error("the plan")
-        tries = 0
-        while not check.ok:
-            k = max(k * 1.01, k * check.factor)
-            plan = primitive.rollout(y0=y0, goal=goal, tau=k * tau, dt=dt)
+        for _ in range(max_tries):
             check = limits.check(plan)
-            tries += 1
-            if tries >= max_tries:
-                raise InfeasibleMovementError(
-                    f"the plan still breaks its limits after stretching tau by {k:.4g}x",
-                    limit=check.worst() or "", factor=k)
+            violation = _first_violation(plan, limits, dt)
+            if violation is None and check.ok:
+                break
+            if violation is not None and violation.limit == "workspace":
+                raise violation
+            need = max(check.factor, 1.0 if violation is None else float(violation.factor or 1))
+            k *= max(1.01, need)
+            plan = primitive.rollout(y0=y0, goal=goal, tau=k * tau, dt=dt)
+        else:
+            raise InfeasibleMovementError(
+                f"the plan still breaks its limits after stretching tau by {k:.4g}x",
+                limit=violation.limit if violation is not None else (check.worst() or ""),
+                factor=k)
     runner = primitive.runner(y0=y0, goal=goal, dt=dt, tau=k * tau)
     if not np.allclose(runner.y, plan.y[0]):
         raise ParameterError("runner and rollout disagree on the start; report this as a bug")
