@@ -29,6 +29,7 @@ SCENARIOS: dict[str, str] = {
     "gait": "motorbase.scenarios.gait",
     "promp": "motorbase.scenarios.promp",
     "policy": "motorbase.scenarios.policy",
+    "runtime": "motorbase.scenarios.runtime",
 }
 
 __all__ = ["SCENARIOS", "ScenarioResult", "Target", "TargetOutcome", "evaluate_targets", "ProgressCallback", "run_scenario", "get_scenario",
