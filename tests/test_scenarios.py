@@ -153,8 +153,7 @@ def test_report_links_relative_paths_and_flags_missing_figures(tmp_path):
     text = render_report([result], tmp_path, embed=False)
     assert 'src="s/a.png"' in text
     assert "figure gone: file" in text and "is missing" in text
-<<<<<<< HEAD
-    assert "<details><summary>per (1 entries)</summary>" in text
+    assert '<details class="metric-table" data-metric="per">' in text and "(1 entries)" in text
 
 
 def test_lasa_small_cross_search_within_limits(lasa_small):
@@ -167,6 +166,3 @@ def test_lasa_small_cross_search_within_limits(lasa_small):
     outcomes = {o.target.metric: o for o in result.targets}
     assert outcomes["lasa_cross.max_speed_ratio"].passed
     assert outcomes["lasa_cross.answered_beyond_limits"].passed
-=======
-    assert '<details class="metric-table" data-metric="per">' in text and "(1 entries)" in text
->>>>>>> report
