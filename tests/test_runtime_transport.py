@@ -200,3 +200,45 @@ def test_serve_cli_streams_to_stdout_and_a_bag(tmp_path):
     assert len(BagSource(tmp_path / "bag", "/forward_position_controller/commands").t) > 70
     res = runner.invoke(app, ["serve", str(tmp_path / "p.json"), "--transport", "bag"])
     assert res.exit_code == 2 and "--bag" in res.output
+
+
+@dds[0]
+@dds[1]
+def test_recognize_live_over_dds(tmp_path):
+    """``motorbase recognize --live dds:TOPIC``: frames published over DDS are recognised."""
+    import threading
+    import time
+
+    from typer.testing import CliRunner
+
+    from motorbase.cli import app
+    from motorbase.database import MotionStore
+    from motorbase.datasets.handover import make_handover_set
+    from motorbase.recognition import build_paired, save_paired, store_recordings
+
+    recs = make_handover_set(3, ("cup", "box"), seed=0)
+    with MotionStore(tmp_path / "h.db") as store:
+        store_recordings(store, recs[1:])
+        save_paired(store, build_paired(store))
+    topic = f"/motorbase_live_{os.getpid()}/partner"
+    sink = DDSSink(topic, "std_msgs/msg/Float64MultiArray")
+    frames = recs[0].passer.y
+
+    def publish():
+        time.sleep(1.0)                                  # let the CLI's reader match first
+        for i, row in enumerate(frames):
+            sink.write(i * 0.01, row, np.zeros_like(row))
+            time.sleep(0.01)
+
+    feeder = threading.Thread(target=publish)
+    feeder.start()
+    res = CliRunner().invoke(app, ["recognize", "--db", str(tmp_path / "h.db"), "--live",
+                                   f"dds:{topic}", "--rate", "100", "--timeout", "1.5"])
+    feeder.join()
+    assert res.exit_code == 0, res.output
+    assert f"object={recs[0].labels['object']}" in res.output
+    assert "source-timeout" in res.output
+    n = int(res.output.split(" frames; last match")[0].split()[-1])
+    assert n >= 0.9 * len(frames)
+    bad = CliRunner().invoke(app, ["recognize", "--db", str(tmp_path / "h.db"), "--live", "x"])
+    assert bad.exit_code == 2 and "dds:TOPIC" in bad.output

@@ -400,15 +400,36 @@ def _find_benchmark() -> Path | None:
 def recognize(
     db: Annotated[str, typer.Option("--db", help="motion store with paired recordings "
                                               "(SQLite file or postgresql:// URL)")],
-    stream: Annotated[Path, typer.Option("--stream", help="passer observations (.npz/.csv)")],
+    stream: Annotated[Optional[Path], typer.Option(
+        "--stream", help="passer observations (.npz/.csv)")] = None,
     index: Annotated[str, typer.Option(help="name of the paired index in the store")] = "handover",
     build: Annotated[bool, typer.Option(help="build and save the index if it is missing")] = False,
     every: Annotated[int, typer.Option(help="print every N-th frame")] = 10,
+    live: Annotated[Optional[str], typer.Option(
+        "--live", help="dds:TOPIC -- recognise frames (Float64MultiArray) streamed live")] = None,
+    rate: Annotated[float, typer.Option("--rate", help="--live: loop rate (Hz)")] = 100.0,
+    timeout: Annotated[float, typer.Option(
+        "--timeout", help="--live: stop after S seconds without a frame")] = 2.0,
+    duration: Annotated[Optional[float], typer.Option(
+        "--duration", help="--live: stop after S seconds")] = None,
+    command_topic: Annotated[Optional[str], typer.Option(
+        "--command-topic", help="--live: publish the retargeted arm command here (DDS)")] = None,
+    priority: Annotated[Optional[int], typer.Option(
+        "--priority", help="--live: SCHED_FIFO priority of the loop")] = None,
 ) -> None:
-    """Replay a recorded passer stream frame by frame: matched node, progress, robot pose."""
+    """Replay a recorded passer stream frame by frame (--stream), or recognise one streamed
+    live over DDS (--live dds:TOPIC): matched node, progress, robot pose."""
     from .recognition.cli_support import recognize_command
 
+    if live is not None:
+        from .cli_runtime import recognize_live
+
+        with _cli_errors():
+            recognize_live(db, index, live, rate, duration, timeout, command_topic, priority)
+        return
     with _cli_errors():
+        if stream is None:
+            raise ParameterError("give --stream FILE (a recording) or --live dds:TOPIC")
         report = recognize_command(db, stream, index=index, build=build, every=every)
         table = Table(*report.columns, title=f"recognition of {stream.name}")
         for row in report.rows:

@@ -120,6 +120,50 @@ def serve(
             raise typer.Exit(2)
 
 
+def recognize_live(db: str, index: str, live: str, rate: float, duration: float | None,
+                   timeout: float, command_topic: str | None, priority: int | None) -> None:
+    """``motorbase recognize --live dds:TOPIC``: recognise a partner streamed over DDS.
+
+    Each ``std_msgs/Float64MultiArray`` on TOPIC is one frame of the partner's markers; a
+    :class:`~motorbase.runtime.RecognizerController` runs at ``rate`` Hz, its retargeted arm
+    command is published on ``command_topic`` when given; the run ends after ``timeout`` s
+    without a frame (or ``duration`` s) and prints the match and the loop summary.
+    """
+    from .database import MotionStore
+    from .recognition import Recognizer, RetargetStream, load_paired
+    from .runtime import ListSink, RecognizerController, StreamLoop
+
+    kind, sep, topic = live.partition(":")
+    if kind != "dds" or not sep or not topic:
+        raise ParameterError(f"--live must be dds:TOPIC (e.g. dds:/partner/markers), got {live!r}")
+    if not rate > 0 or not timeout > 0:
+        raise ParameterError(f"--rate and --timeout must be > 0, got {rate}, {timeout}")
+    from .runtime.dds import DDSSink, DDSSource
+
+    with MotionStore(db, readonly=True) as store:
+        recognizer = Recognizer(load_paired(store, index))
+    stream = RetargetStream(rate_hz=rate)
+    stream.reset(recognizer.rest_pose)
+    controller = RecognizerController(recognizer, stream)
+    source = DDSSource(topic, "std_msgs/msg/Float64MultiArray", qos="reliable")
+    sink = (DDSSink(command_topic, "std_msgs/msg/Float64MultiArray") if command_topic
+            else ListSink())
+    err_console.print(f"listening on {topic} (DDS, loopback unless configured); "
+                      f"stops after {timeout:g} s without a frame")
+    report = StreamLoop(source, controller, sink, rate, source_timeout=timeout,
+                        priority=priority).run(duration=duration)
+    last = next((m for m in reversed(controller.matches) if not m.skipped), None)
+    print_summary(report, f"motorbase recognize --live {live}")
+    if last is None:
+        err_console.print("no frame was recognised")
+        return
+    labels = ", ".join(f"{k}={v}" for k, v in last.labels.items())
+    started = next((m.frame for m in controller.matches if m.started), None)
+    err_console.print(f"{len(controller.matches)} frames; last match: node {last.node}, "
+                      f"progress {last.progress:.2f}, {labels}; partner started at frame "
+                      f"{started if started is not None else '-'}")
+
+
 def register(app) -> None:
     """Add ``serve`` to the main typer app."""
     app.command("serve")(serve)
