@@ -242,3 +242,45 @@ def test_recognize_live_over_dds(tmp_path):
     assert n >= 0.9 * len(frames)
     bad = CliRunner().invoke(app, ["recognize", "--db", str(tmp_path / "h.db"), "--live", "x"])
     assert bad.exit_code == 2 and "dds:TOPIC" in bad.output
+
+
+@dds[0]
+@dds[1]
+def test_a_vanishing_subscriber_does_not_stall_the_loop():
+    """The subscriber process is killed mid-stream: the loop keeps its schedule to the end
+    (keep-last history: a reliable writer does not block on a dead reader) and stops cleanly."""
+    import time
+
+    topic = f"/motorbase_vanish_{os.getpid()}/cmd"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    proc = subprocess.Popen([sys.executable, "-m", "motorbase.runtime.probe", topic],
+                            stdout=subprocess.PIPE, text=True, env=env)
+    demo = minimum_jerk(y0=[0.0, 0.0], g=[0.3, 0.1], duration=1.0, dt=0.002)
+    dmp = DMP(n_basis=15).fit(demo)
+    sink = DDSSink(topic, "sensor_msgs/msg/JointState")
+    try:
+        assert sink.wait_for_subscribers(1, 10.0)
+        assert proc.stdout.readline().strip() == "ready"
+        import threading
+
+        threading.Timer(0.3, proc.kill).start()
+        t0 = time.monotonic()
+        report = StreamLoop(None, PrimitiveController(dmp.runner(dt=0.004), n_steps=250), sink,
+                            250.0).run()
+        wall = time.monotonic() - t0
+    finally:
+        proc.kill()
+    assert report.stop_reason == "completed" and report.n_commands >= 250
+    assert wall < 1.0 + report.n_stop_commands * 0.004 + 1.0          # no stall
+    assert np.linalg.norm(report.final_velocity) == 0.0
+
+
+def test_serve_refuses_a_broken_primitive_file(tmp_path):
+    from typer.testing import CliRunner
+
+    from motorbase.cli import app
+
+    (tmp_path / "bad.json").write_text('{"format": "motorbase-primitive", "version": 99}')
+    res = CliRunner().invoke(app, ["serve", str(tmp_path / "bad.json")])
+    assert res.exit_code == 2 and "Traceback" not in res.output
+    assert len([ln for ln in res.output.splitlines() if ln.strip()]) <= 3
