@@ -9,10 +9,10 @@ from typing import TYPE_CHECKING, Any
 from . import errors
 
 if TYPE_CHECKING:  # the names below are imported on first use (PEP 562), see __getattr__
-    from .core import Trajectory
+    from .core import Limits, Trajectory
     from .primitives import (DMP, CartesianDMP, JoinedModifiedDMP, ModifiedDMP,
-                             PeriodicCartesianDMP, QuaternionDMP, RhythmicDMP,
-                             TransientRhythmicDMP, load_primitive)
+                             PeriodicCartesianDMP, ProDMP, ProMP, QuaternionDMP, RhythmicDMP,
+                             TransientRhythmicDMP, blend_promps, load_primitive)
 
 __version__ = "0.1.0"
 
@@ -20,7 +20,8 @@ _LAZY = {"Trajectory": "core", "DMP": "primitives", "ModifiedDMP": "primitives",
          "JoinedModifiedDMP": "primitives", "QuaternionDMP": "primitives",
          "CartesianDMP": "primitives", "RhythmicDMP": "primitives",
          "TransientRhythmicDMP": "primitives", "PeriodicCartesianDMP": "primitives",
-         "load_primitive": "primitives"}
+         "load_primitive": "primitives", "Limits": "core", "ProMP": "primitives",
+         "ProDMP": "primitives", "blend_promps": "primitives"}
 
 
 def __getattr__(name: str) -> Any:
@@ -38,7 +39,9 @@ def __getattr__(name: str) -> Any:
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(__all__))
 
+
 __all__ = ["Trajectory", "DMP", "ModifiedDMP", "JoinedModifiedDMP", "QuaternionDMP", "CartesianDMP",
            "RhythmicDMP", "TransientRhythmicDMP", "PeriodicCartesianDMP",
-           "load_primitive", "errors",
+           "load_primitive", "errors", "Limits",
+           "ProMP", "ProDMP", "blend_promps",
            "__version__"]

@@ -112,7 +112,7 @@ def recognize_command(db: str | Path, stream: str | Path, *, index: str | None =
     if int(every) < 1:
         raise ParameterError(f"every must be >= 1, got {every}")
     t, obs = read_stream(stream)
-    if not Path(db).is_file():
+    if "://" not in str(db) and not Path(db).is_file():
         raise ParameterError(f"{db}: no motion store here; import paired recordings first "
                              "('motorbase db import')")
     named, index = index is not None, "handover" if index is None else index
@@ -135,8 +135,10 @@ def recognize_command(db: str | Path, stream: str | Path, *, index: str | None =
         t = paired.dt * np.arange(obs.shape[0])
     cfg = [paired.partner_columns[c] for c in paired.config_columns]
     label_keys = sorted(paired.labels)
-    columns = ("frame", "t_s", "node", "log_lik", "progress", *label_keys, "hand_x_m",
-               "hand_y_m", "hand_z_m", *cfg, "state", "update_us")
+    hand = [f"hand_{axis}_m" for axis in "xyz"[:len(paired.hand_columns)]]
+    hand += [f"hand_{i}_m" for i in range(3, len(paired.hand_columns))]
+    columns = ("frame", "t_s", "node", "log_lik", "progress", *label_keys, *hand, *cfg,
+               "state", "update_us")
     rows, lat, started_at = [], [], None
     for i, row in enumerate(obs):
         start = time.perf_counter()

@@ -1,6 +1,6 @@
 """ILC: coupling terms learned by iterative learning control (Gams et al. 2014, T-RO 30(4)).
 
-Five experiments on the point-mass arms of :mod:`motorbase.sim.point_mass` (D2.2.1 spec 5.7),
+Five experiments on the point-mass arms of :mod:`motorbase.sim.point_mass`,
 and, when the ``sim`` extra is installed, the force and box tasks on two LWR 4-like arms in
 MuJoCo (:mod:`motorbase.sim.mujoco_arms`):
 
@@ -15,7 +15,10 @@ MuJoCo (:mod:`motorbase.sim.mujoco_arms`):
     to follow the detour at the demonstrated distance.
 
 Metrics (units in the names): per-iteration RMS errors, reduction, monotonicity, the lifted
-check of each learning run, replay ratios (RMS over the learned residual), a deliberately
+check of each learning run (method, ``rho``, ``||T||_2`` and whether that promises monotone
+convergence; whether the loop is shift invariant; the best repetition, the last over the best,
+and how far the measured errors were from the lifted model's predictions:
+``*_check_*``, ``*_best_iteration``, ``*_final_over_best``, ``*_model_mismatch_max``), replay ratios (RMS over the learned residual), a deliberately
 too-large gain (``unstable_gain``) and whether the check flagged it before running, leader
 exactness, and wall times (``time_s_*``) of every part.
 """
@@ -38,12 +41,43 @@ from ..core.trajectory import Trajectory
 from ..errors import MissingExtraError, ParameterError
 from ..primitives import DMP
 from ..sim.point_mass import BoxSpring, PointMassArms, Surface
-from ._base import ProgressCallback, ScenarioResult, merge_config
+from ._base import ProgressCallback, ScenarioResult, Target, merge_config
 
-__all__ = ["run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "wipe_task", "bimanual_task",
+__all__ = ["TARGETS", "ABOUT", "CAPTIONS", "run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "wipe_task", "bimanual_task",
            "obstacle_task", "mujoco_wipe_task", "mujoco_box_task"]
 
 TITLE = "ILC coupling: contact force, bimanual box, sensorless and time-scaled replay, obstacle"
+
+TARGETS = [
+    Target("wipe_force_reduction_pct", ">=", 90.0, "issue 6 (Gams et al. 2014, T-RO 30(4))",
+           "RMS contact-force error reduced within 10 repetitions"),
+    Target("wipe_monotone_after_first", "==", 1, "issue 6 (Gams et al. 2014)",
+           "force error non-increasing after the first repetition (1 = yes)"),
+    Target("replay_no_sensor_ratio", "<=", 2.0, "issue 6 (Gams et al. 2014)",
+           "replay without the force sensor, RMS over the learned residual"),
+    Target("bimanual_rel_rms_mm_final", "<", 1.0, "issue 6 (Gams et al. 2014)",
+           "relative position of the two arms after convergence"),
+    Target("bimanual_leader_reference_change_m", "==", 0.0, "issue 6",
+           "leader/follower (0, 1): the leader's trajectory is exactly its uncoupled DMP"),
+    Target("unstable_gain_detected_before_run", "==", 1, "issue 6 (lifted-system check)",
+           "a gain outside the convergence region is flagged before the run (1 = yes)"),
+]
+ABOUT = (
+    "Reproduces the coupling terms learned by iterative learning control of Gams et al. (2014): "
+    "a phase-indexed term added to a DMP is learned over repetitions so that a desired contact "
+    "force (10 N on a table of unknown height and tilt) or a relative position of two arms is "
+    "reached. The experiments run on point-mass arms and, with the sim extra, on two arms in "
+    "MuJoCo. Ratios compare an RMS error with the learned residual (1 = as good as during "
+    "learning). Figures: the RMS error over repetitions for each task, the force profiles of "
+    "the wiping task, the paths of the two-arm tasks, and MuJoCo frames.")
+CAPTIONS = {
+    "learning": "RMS error over ILC repetitions: contact force (N), bimanual and obstacle "
+                "relative position (mm).",
+    "wipe": "Normal force (N) over time and tool height (mm) along the table, before and after "
+            "learning.",
+    "pairs": "Leader and follower paths (m) of the bimanual box and the obstacle tasks.",
+    "mujoco_frames": "Rendered frames of the MuJoCo two-arm scene.",
+}
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "dt": 0.005, "tau": 2.0, "iterations": 10, "n_basis": 40,
@@ -91,6 +125,31 @@ def _learn(ilc: ILC, plant: Any, n: int, **kwargs: Any) -> tuple[Any, float]:
 
 def _monotone(rms: np.ndarray) -> bool:
     return bool(np.all(np.diff(rms[1:]) <= 1e-12 * rms[0]))
+
+
+def _learning_metrics(prefix: str, history: Any, time_invariant: bool | None = None
+                      ) -> dict[str, Any]:
+    """What the lifted check claimed and what the repetitions did (``prefix_...``).
+
+    ``check_monotone``: ``||T||_2 < 1`` of the lifted model; ``monotone``: the measured RMS
+    never grew; ``best_iteration`` / ``final_over_best``: where the error was smallest and how
+    the last repetition compares; ``model_mismatch_max``: the largest distance of a measured
+    error from the model's prediction, relative to the first error (``ILCHistory``).
+    """
+    report = history.report
+    mismatch = history.model_mismatch
+    out = {f"{prefix}_check_method": report.method,
+           f"{prefix}_check_spectral_radius": report.spectral_radius,
+           f"{prefix}_check_norm_bound": report.norm_bound,
+           f"{prefix}_check_monotone": report.monotone,
+           f"{prefix}_monotone": history.monotone,
+           f"{prefix}_best_iteration": history.best_iteration,
+           f"{prefix}_final_over_best": history.final_over_best,
+           f"{prefix}_model_mismatch_max": (float(np.nanmax(mismatch)) if mismatch is not None
+                                            else float("nan"))}
+    if time_invariant is not None:
+        out[f"{prefix}_time_invariant"] = bool(time_invariant)
+    return out
 
 
 # ----------------------------------------------------------------- (a), (c), (d)
@@ -230,7 +289,8 @@ def mujoco_wipe_task(cfg: dict[str, Any]) -> dict[str, Any]:
     hist = ilc.learn(plant, mc["iterations"], lifted=lifted)
     replay = plant.run(ilc.coupling_, feedback=False)
     return {"history": hist, "gain": gain, "time": time.perf_counter() - start,
-            "replay": replay, "first": plant.run(np.zeros_like(ilc.coupling_))}
+            "replay": replay, "first": plant.run(np.zeros_like(ilc.coupling_)),
+            "time_invariant": plant.time_invariant}
 
 
 def mujoco_box_task(cfg: dict[str, Any]) -> dict[str, Any]:
@@ -254,7 +314,8 @@ def mujoco_box_task(cfg: dict[str, Any]) -> dict[str, Any]:
                         forgetting=mc["forgetting"])
     hist = ilc.learn(plant, mc["iterations"], lifted=lifted)
     return {"history": hist, "gain": gain, "time": time.perf_counter() - start,
-            "env": env, "plant": plant, "coupling": ilc.coupling_.copy()}
+            "env": env, "plant": plant, "coupling": ilc.coupling_.copy(),
+            "time_invariant": plant.time_invariant}
 
 
 def mujoco_tasks(cfg: dict[str, Any], out_dir: Path) -> dict[str, Any]:
@@ -264,7 +325,7 @@ def mujoco_tasks(cfg: dict[str, Any], out_dir: Path) -> dict[str, Any]:
     mj = import_mujoco()
     out: dict[str, Any] = {"version": mj.__version__, "wipe": mujoco_wipe_task(cfg)}
     box = mujoco_box_task(cfg)
-    out["box"] = {k: box[k] for k in ("history", "gain", "time")}
+    out["box"] = {k: box[k] for k in ("history", "gain", "time", "time_invariant")}
     if cfg["mujoco"]["render"]:
         out["frames"] = _render(box["env"], box["plant"], box["coupling"])
     return out
@@ -384,8 +445,6 @@ def _metrics(parts: dict[str, Any], times: dict[str, float]) -> dict[str, Any]:
     m: dict[str, Any] = {
         "wipe_force_rms_n": h.rms, "wipe_force_reduction_pct": 100 * h.reduction,
         "wipe_monotone_after_first": _monotone(h.rms), "wipe_learned_residual_n": w["residual"],
-        "wipe_check_spectral_radius": h.report.spectral_radius,
-        "wipe_check_norm_bound": h.report.norm_bound,
         "replay_no_sensor_rms_n": _rms(w["no_sensor"].error),
         "replay_no_sensor_ratio": _rms(w["no_sensor"].error) / w["residual"],
         "tau_scale_rms_ratio": {str(k): _rms(r.error) / w["residual"] for k, (r, _) in w["scaled"].items()},
@@ -403,6 +462,7 @@ def _metrics(parts: dict[str, Any], times: dict[str, float]) -> dict[str, Any]:
         "obstacle_rel_rms_mm_final": 1e3 * float(o["history"].rms[-1]),
         "obstacle_leader_clearance_m": o["clearance"],
     }
+    m.update(_learning_metrics("wipe", h, w["plant"].time_invariant))
     m.update({f"time_s_{k}": v for k, v in times.items()})
     wt = w["times"]
     m["time_s_wipe_learning"] = wt["lift"] + wt["learn"]        # (a): lifted check + repetitions
@@ -415,6 +475,7 @@ def _metrics(parts: dict[str, Any], times: dict[str, float]) -> dict[str, Any]:
             m[f"mujoco_{task}_rms_{unit}"] = hist.rms * scale
             m[f"mujoco_{task}_reduction_pct"] = 100 * hist.reduction
             m[f"mujoco_{task}_time_s"] = mj[task]["time"]
+            m.update(_learning_metrics(f"mujoco_{task}", hist, mj[task]["time_invariant"]))
         m["mujoco_wipe_no_sensor_ratio"] = (_rms(mj["wipe"]["replay"].error)
                                             / float(mj["wipe"]["history"].rms[-1]))
         m["mujoco_rendered_frames"] = len(mj.get("frames", []))
@@ -458,7 +519,9 @@ def run(config: dict[str, Any] | None, out_dir: Path,
     if enabled:
         start = time.perf_counter()
         try:
-            parts["mujoco"] = mujoco_tasks(cfg, out_dir)
+            with warnings.catch_warnings():     # what they would say is in the metrics
+                warnings.simplefilter("ignore", ILCConvergenceWarning)
+                parts["mujoco"] = mujoco_tasks(cfg, out_dir)
             times["mujoco"] = time.perf_counter() - start
         except MissingExtraError:
             if enabled is True:
