@@ -103,7 +103,7 @@ EXCLUDED = {name: _RESULT for name in (
     "database.states.FrameStates", "database._indexes.StoredIndex", "database._join_result.JoinQP",
     "database._join_result.JoinResult", "database._timeline.Timeline", "database.planning.Plan",
     "database.search.SearchResult", "database.synthesize.SynthesisReport",
-    "coupling.lifted.ConvergenceReport", "coupling.ilc.ILCHistory", "coupling.lifted.LiftedSystem",
+    "coupling.lifted.ConvergenceReport", "coupling._history.ILCHistory", "coupling.lifted.LiftedSystem",
     "coupling.ilc.Repetition", "agents.equilibrium.PairEquilibrium",
     "agents.spring_pair.PairRollout", "agents.equilibrium.PairStability",
     "agents.interaction.TrialRecord", "recognition.classify.Classification",
@@ -112,7 +112,8 @@ EXCLUDED = {name: _RESULT for name in (
     "recognition.retarget.RobotCommand", "recognition.retarget.RobotTrajectory",
     "sim.point_mass.PointMassRecord", "scenarios._base.ScenarioResult",
     "scenarios._base.TargetOutcome", "database.tree.MotionTree", "database.graphs.TransitionGraphs",
-    "database.states.StateScaler", "database.search.SearchIndex")}
+    "database.states.StateScaler", "database.search.SearchIndex",
+    "database.lerobot.LeRobotExport", "core.limits.LimitCheck")}
 EXCLUDED.update({name: _OBJECT for name in (
     "primitives._joining.JoinedModifiedDMP", "primitives._runner.Runner",
     "primitives._dmp_runner.DMPRunner", "primitives._quaternion_runner.QuaternionDMPRunner",
@@ -145,11 +146,19 @@ EXCLUDED.update({name: _OBJECT for name in (
     "recognition.paired.subset_paired", "recognition.features.window_activity",
     "recognition._model.working_level", "scenarios._base.Target",
     "scenarios._base.evaluate_targets", "scenarios._base.run_scenario",
-    "scenarios._base.to_jsonable")})
+    "scenarios._base.to_jsonable", "database.batch_fit.fit_clips",
+    "database.executors.map_ordered", "database.lerobot.export_lerobot",
+    "database.lerobot.import_lerobot", "database.states.store_frame_states",
+    "primitives._promp_blend.blend_promps", "recognition.paired.build_single")})
+EXCLUDED.update({
+    "database.executors.dask_client": "starts a Dask cluster (processes, sockets): not a call "
+                                      "on data; its arguments are checked in test_fleet tests",
+    "database.pgserver.LocalPostgres": "starts a PostgreSQL server process"})
 EXCLUDED = {f"motorbase.{k}": v for k, v in EXCLUDED.items()}
 
 ENTRY_POINTS = fz.entry_points()
-AUTOMATIC = sorted(n for n, obj in ENTRY_POINTS.items() if fz.all_defaults(obj))
+AUTOMATIC = sorted(n for n, obj in ENTRY_POINTS.items()
+                   if fz.all_defaults(obj) and n not in EXCLUDED)
 FUZZED = sorted(set(AUTOMATIC) | set(RECIPES))
 
 

@@ -383,9 +383,10 @@ def test_cli_messages_name_the_right_option(tmp_path):
                           "--label expects KEY=VALUE")
     assert "--param" not in line
     assert invoke("db", "build", "--db", db).exit_code == 0
-    line = one_line_error(invoke("db", "search", "--db", db, "--start", "0,0", "--goal", "0,0",
-                                 "-o", tmp_path / "o.csv"))
-    assert "smaller dt" not in line
+    res = invoke("db", "search", "--db", db, "--start", "0,0", "--goal", "0,0",
+                 "-o", tmp_path / "o.csv")
+    if res.exit_code:                 # main pads a short join to 8 samples (min_samples)
+        assert "smaller dt" not in one_line_error(res)
     one_line_error(invoke("run", "lasa", "--out", tmp_path, "--config", "[]"),
                    "must be a JSON object")
 

@@ -119,7 +119,8 @@ class Generalizer:
         self.gpr_kernel = gpr_kernel
         self.n_restarts = n_restarts
         self.random_state = random_state
-        if isinstance(promp_basis, bool) or int(promp_basis) != promp_basis or promp_basis < 2:
+        if isinstance(promp_basis, bool) or not isinstance(promp_basis, (int, np.integer)) \
+                or promp_basis < 2:
             raise ParameterError(f"promp_basis must be an integer >= 2, got {promp_basis!r}")
         self.promp_basis = int(promp_basis)
 

@@ -20,9 +20,11 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import LinAlgError, cho_factor, cho_solve
 
+from ..core.validation import as_float, as_int
 from ..errors import ParameterError
 from ..primitives._fitting import ridge_factor, solve_factored
 from ..primitives._gaussian import fit_weight_gaussian
+from ..primitives._promp_checks import check_prior
 from ..primitives.promp import ProMP
 
 __all__ = ["ContextualProMPOutputs"]
@@ -42,9 +44,11 @@ class ContextualProMPOutputs:
     """
 
     def __init__(self, n_basis: int = 20, prior_strength: float = 0.0, ridge: float = 1e-8) -> None:
-        self.n_basis = int(n_basis)
-        self.prior_strength = float(prior_strength)
-        self.ridge = float(ridge)
+        self.n_basis = as_int(n_basis, "n_basis", 2)
+        self.prior_strength = check_prior(prior_strength)
+        self.ridge = as_float(ridge, "ridge")
+        if not 0.0 <= self.ridge < np.inf:
+            raise ParameterError(f"ridge must be a finite number >= 0, got {self.ridge:g}")
 
     def fit(self, queries: np.ndarray, outputs: np.ndarray, n_dims: int) -> ContextualProMPOutputs:
         """Learn the joint Gaussian from queries (K, m) and output rows (K, M n + 1)."""

@@ -87,7 +87,7 @@ class ProDMP(Primitive):
                  width_rule: str = "reference", ridge: float = 1e-10,
                  prior_strength: float = 1.0, hold: str = "cubic") -> None:
         for name, value, allowed in (("width_rule", width_rule, WIDTH_RULES), ("hold", hold, HOLDS)):
-            if value not in allowed:
+            if not isinstance(value, str) or value not in allowed:
                 raise ParameterError(f"{name} must be one of {allowed}, got {value!r}")
         self.n_basis, self.alpha_z, self.x_end = n_basis, alpha_z, x_end
         self.width_rule, self.ridge, self.hold = width_rule, ridge, hold

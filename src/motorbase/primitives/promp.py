@@ -34,6 +34,7 @@ from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
 from ..core.limits import Limits
+from ..core.validation import as_float
 from ._base import Primitive, as_positive, within_limits
 from ._fitting import ridge_factor, solve_factored
 from ._gaussian import (
@@ -94,11 +95,11 @@ class ProMP(Primitive):
                  prior_strength: float = 1.0) -> None:
         if isinstance(n_basis, bool) or not isinstance(n_basis, (int, np.integer)) or n_basis < 2:
             raise ParameterError(f"n_basis must be an integer >= 2, got {n_basis!r}")
-        if width_rule not in WIDTH_RULES:
+        if not isinstance(width_rule, str) or width_rule not in WIDTH_RULES:
             raise ParameterError(f"width_rule must be one of {WIDTH_RULES}, got {width_rule!r}")
         self.n_basis = int(n_basis)
         self.width_rule = width_rule
-        self.ridge = float(ridge)
+        self.ridge = as_float(ridge, "ridge")
         if not np.isfinite(self.ridge) or self.ridge < 0:
             raise ParameterError(f"ridge must be >= 0, got {ridge!r}")
         self.prior_strength = check_prior(prior_strength)
