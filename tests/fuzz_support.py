@@ -17,8 +17,10 @@ returns something without NaN (arrays, floats, trajectories, dataclasses, sequen
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
+import os
 import importlib
 import inspect
 import warnings
@@ -158,6 +160,17 @@ def check_call(fn: Callable[..., Any], *args: Any, nan_ok: bool = False, **kwarg
     if not nan_ok:
         assert not has_nan(result), f"{getattr(fn, '__qualname__', fn)} returned NaN"
     return result
+
+
+@contextlib.contextmanager
+def working_directory(path: Path):
+    """Run the block in ``path`` (relative file names of the recipes land there)."""
+    old = os.getcwd()
+    os.chdir(path)
+    try:
+        yield
+    finally:
+        os.chdir(old)
 
 
 def tree_digest(root: Path) -> dict[str, str]:

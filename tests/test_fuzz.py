@@ -193,13 +193,13 @@ def test_fixed_bad_values(name, tmp_path, monkeypatch):
 def test_generated_bad_values(data, tmp_path_factory):
     name = data.draw(st.sampled_from(FUZZED), label="entry point")
     obj = ENTRY_POINTS[name]
-    os.chdir(tmp_path_factory.mktemp("fuzz"))
     base = RECIPES[name]() if name in RECIPES else {}
     params = fz.parameter_names(obj)
     chosen = data.draw(st.lists(st.sampled_from(params), min_size=1, max_size=2, unique=True),
                        label="parameters") if params else []
     kwargs = {**base, **{p: data.draw(_bad_value(), label=p) for p in chosen}}
-    fz.check_call(obj, **kwargs)
+    with fz.working_directory(tmp_path_factory.mktemp("fuzz")):   # relative paths land here
+        fz.check_call(obj, **kwargs)
 
 
 # --------------------------------------------------------------- primitive methods
@@ -285,7 +285,7 @@ CLI_COMMANDS = (
     lambda f, v, o: ["db", "generalize", "--db", f, "--query", v, "-o", o + ".csv",
                      "--method", "lwr"],
     lambda f, v, o: ["recognize", "--db", f, "--stream", f],
-    lambda f, v, o: ["run", "lasa", "--out", o, "--config", f],
+    lambda f, v, o: ["run", "no-such-scenario", "--out", o, "--config", f],   # config parsing
 )
 CLI_VALUES = ("nan", "inf", "-1", "0", "1e300", "1e-300", "x", "", "3")
 
