@@ -13,6 +13,9 @@ Commands::
     motorbase db info [--db]                           clips, groups, indexes and their params
     motorbase db search --start 0,0 --goal 1,0.5 -o new.csv [--dmp prim.json] [--level L]
     motorbase db generalize --query 0.4,0.1 -o new.csv [--method gpr|lwr] [--dmp prim.json]
+    motorbase db remove ID... [--db] [--force]      motorbase db export OUT [--format npz|csv]
+    motorbase recognize --db STORE --stream FILE [--format table|csv|json] [--every N]
+    motorbase report OUT                               write the reports of OUT again
 
 Errors raised on purpose by motorbase (``motorbase.errors``) and file-system errors are
 caught here and printed as one red line on stderr, with exit code 2.
@@ -400,18 +403,64 @@ def recognize(
     index: Annotated[str, typer.Option(help="name of the paired index in the store")] = "handover",
     build: Annotated[bool, typer.Option(help="build and save the index if it is missing")] = False,
     every: Annotated[int, typer.Option(help="print every N-th frame")] = 10,
+    fmt: Annotated[str, typer.Option(
+        "--format", help="table (rounded, fits 80 columns), csv or json (every column)")
+    ] = "table",
 ) -> None:
     """Replay a recorded passer stream frame by frame: matched node, progress, robot pose."""
     from .recognition.cli_support import recognize_command
 
     with _cli_errors():
+        if fmt not in RECOGNIZE_FORMATS:
+            raise ParameterError(f"unknown --format {fmt!r}; choose one of "
+                                 f"{', '.join(RECOGNIZE_FORMATS)}")
         report = recognize_command(db, stream, index=index, build=build, every=every)
-        table = Table(*report.columns, title=f"recognition of {stream.name}")
-        for row in report.rows:
-            table.add_row(*(escape(f"{v:.4g}" if isinstance(v, float) else str(v)) for v in row))
-        console.print(table)
+        if fmt == "csv":
+            _print_csv(report)
+            return
+        if fmt == "json":
+            from .scenarios import to_jsonable
+
+            sys.stdout.write(json.dumps(to_jsonable({
+                "columns": list(report.columns), "rows": [list(r) for r in report.rows],
+                "summary": report.summary}), indent=1) + "\n")
+            return
+        console.print(_recognize_table(report, stream.name))
         for key, value in report.summary.items():
-            console.print(f"{escape(str(key))}: {escape(str(value))}", soft_wrap=True)
+            shown = f"{value:.4g}" if isinstance(value, float) else str(value)
+            console.print(f"{escape(str(key))}: {escape(shown)}", soft_wrap=True)
+
+
+RECOGNIZE_FORMATS = ("table", "csv", "json")
+
+
+def _print_csv(report: Any) -> None:
+    import csv
+
+    writer = csv.writer(sys.stdout, lineterminator="\n")
+    writer.writerow(report.columns)
+    writer.writerows(report.rows)
+
+
+def _recognize_table(report: Any, title: str) -> Table:
+    """Frame, time, node, progress, labels, hand position and state, rounded for 80 columns."""
+
+    cols = list(report.columns)
+    at = {c: i for i, c in enumerate(cols)}
+    labels = [c for c in cols[at["progress"] + 1:at["hand_x_m"]]]
+    table = Table(title=f"recognition of {escape(title)}", box=None, pad_edge=False,
+                  padding=(0, 1), show_edge=False)
+    for name in ("frame", "t (s)", "node", "prog", *labels, "hand x y z (m)", "state", "µs"):
+        table.add_column(name, justify="left" if name in (*labels, "state") else "right",
+                         no_wrap=True)
+    short = {"following": "follow", "holding rest": "rest", "skipped (NaN)": "NaN skip"}
+    for r in report.rows:
+        hand = " ".join(f"{r[at[k]]:+.3f}" for k in ("hand_x_m", "hand_y_m", "hand_z_m"))
+        table.add_row(str(r[at["frame"]]), f"{r[at['t_s']]:.2f}", str(r[at["node"]]),
+                      f"{r[at['progress']]:.2f}", *(escape(str(r[at[k]])) for k in labels),
+                      hand, short.get(r[at["state"]], escape(str(r[at["state"]]))),
+                      f"{r[at['update_us']]:.0f}")
+    return table
 
 
 @app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})

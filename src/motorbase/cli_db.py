@@ -7,13 +7,23 @@ Commands::
     motorbase db info [--db]                           clips, groups, indexes and their params
     motorbase db search --start 0,0 --goal 1,0.5 -o new.csv [--dmp prim.json] [--level L]
     motorbase db generalize --query 0.4,0.1 -o new.csv [--method gpr|lwr] [--dmp prim.json]
+    motorbase db remove ID... [--db] [--force]        delete clips (indexes using them: --force)
+    motorbase db export OUT [--db] [--format npz|csv] [--kind K] [--id ID ...]
+
+Read-only commands (``info``, ``search``, ``generalize``) open the store read-only; SQLite's
+write-ahead log then needs ``-wal``/``-shm`` files beside the store, which a read-only
+connection may not delete, so afterwards they are handed back to SQLite, which deletes them
+when no other program has the store open (:func:`_reading`).
 
 :mod:`motorbase.cli` mounts ``db_app`` as ``db``; errors are handled as there (exit code 2).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import sqlite3
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
@@ -47,6 +57,31 @@ def _open_store(path: Path, readonly: bool = False):
         raise ParameterError(f"{path}: no motion store here; create one with "
                              f"'motorbase db import FILES --db {path}'")
     return MotionStore(path, readonly=readonly)
+
+
+@contextlib.contextmanager
+def _reading(path: Path) -> Iterator[Any]:
+    """The store opened read-only; leaves no ``-wal``/``-shm`` files that were not there before.
+
+    A read-only SQLite connection to a WAL database creates the write-ahead log and its
+    shared-memory index but may not remove them. When neither existed before, one ordinary
+    connection is opened and closed afterwards: SQLite deletes both files when the last
+    connection closes, and keeps them while another program (a writer) still uses them.
+    """
+    side_files = [path.with_name(path.name + suffix) for suffix in ("-wal", "-shm")]
+    existed = any(p.exists() for p in side_files)
+    with _open_store(path, readonly=True) as store:
+        yield store
+    if existed:
+        return
+    try:
+        conn = sqlite3.connect(path)
+        try:
+            conn.execute("SELECT count(*) FROM sqlite_master").fetchone()
+        finally:
+            conn.close()
+    except (sqlite3.Error, OSError):     # a read-only folder or file: nothing to tidy
+        pass
 
 
 def _check_output(output: Path, dmp_path: Path | None) -> None:
@@ -162,7 +197,7 @@ def db_info(db: _DbOption = Path("motorbase.db"),
             max_clips: Annotated[int, typer.Option(help="clips to list")] = 20) -> None:
     """Clips, frames, groups and built indexes (with the parameters that built them)."""
     with _cli_errors():
-        with _open_store(db, readonly=True) as store:
+        with _reading(db) as store:
             clips, groups = store.clips(), store.groups()
             indexes = [store.load_index(n) for n in store.indexes()]
             frames, version = store.count_frames(), store.schema_version
@@ -232,7 +267,7 @@ def db_search(
     with _cli_errors():
         _check_output(output, dmp)
         a, b = _vector(start, "start"), _vector(goal, "goal")
-        with _open_store(db, readonly=True) as store:
+        with _reading(db) as store:
             idx = SearchIndex.from_store(store, index)
         traj, prim, rep = synthesize(idx, a, b, level, lam=lam, max_climb=max_climb)
         levels = ", ".join(str(v) for v in rep.levels_searched)
@@ -291,7 +326,7 @@ def db_generalize(
     with _cli_errors():
         _check_output(output, dmp)
         q = np.asarray(_vector(query, "query"))
-        with _open_store(db, readonly=True) as store:
+        with _reading(db) as store:
             queries, examples = _query_examples(store, kind, q.size)
         gen = Generalizer(method).fit(queries, examples)
         if method == "gpr":
@@ -309,3 +344,99 @@ def db_generalize(
                               f"{_fmt_vector(lo)} .. {_fmt_vector(hi)}; extrapolation",
                               soft_wrap=True)
         _write_movement(traj, output, gen.predict(q) if dmp is not None else None, dmp)
+
+
+@db_app.command("remove")
+def db_remove(
+    ids: Annotated[list[int], typer.Argument(metavar="ID...", help="clip ids (see 'db info')")],
+    db: _DbOption = Path("motorbase.db"),
+    force: Annotated[bool, typer.Option(
+        help="also delete the saved indexes that use these clips")] = False,
+) -> None:
+    """Delete clips with their samples; refused for clips a saved index uses, unless --force."""
+    with _cli_errors():
+        with _open_store(db) as store:
+            known = {c.id: c for c in store.clips()}
+            missing = [i for i in ids if i not in known]
+            if missing:
+                raise ParameterError(f"{db}: no clip(s) with id {missing}; the store holds ids "
+                                     f"{_id_ranges(sorted(known))} (see 'motorbase db info')")
+            before = set(store.indexes())
+            with store.transaction():
+                for clip_id in ids:
+                    store.remove(clip_id, force=force)
+            dropped = sorted(before - set(store.indexes()))
+            left = store.count_clips()
+        names = ", ".join(f"{i} ({known[i].name})" for i in ids)
+        console.print(f"removed {len(ids)} clip(s) from {escape(str(db))}: {escape(names)}; "
+                      f"{left} left", soft_wrap=True)
+        if dropped:
+            console.print(f"deleted index(es) that used them: {escape(', '.join(dropped))}",
+                          soft_wrap=True)
+
+
+def _id_ranges(ids: list[int]) -> str:
+    """``[1, 2, 3, 7]`` -> ``"1-3, 7"``."""
+    if not ids:
+        return "(none)"
+    parts, start, prev = [], ids[0], ids[0]
+    for i in ids[1:] + [None]:
+        if i is not None and i == prev + 1:
+            prev = i
+            continue
+        parts.append(f"{start}" if start == prev else f"{start}-{prev}")
+        if i is not None:
+            start = prev = i
+    return ", ".join(parts)
+
+
+EXPORT_FORMATS = ("npz", "csv")
+
+
+@db_app.command("export")
+def db_export(
+    out: Annotated[Path, typer.Argument(help="folder to write the clips into (created)")],
+    db: _DbOption = Path("motorbase.db"),
+    format: Annotated[str, typer.Option(
+        "--format", help="npz (t, y, yd, ydd and meta, exact) or csv (t and positions)")] = "npz",
+    kind: Annotated[Optional[str], typer.Option(help="only clips of this kind")] = None,
+    clip_id: Annotated[Optional[list[int]], typer.Option(
+        "--id", help="only this clip (repeatable)")] = None,
+) -> None:
+    """Write clips as files, one per clip, with clips.json listing names, kinds, labels, queries."""
+    from .core.serialization import write_json_atomic
+
+    with _cli_errors():
+        if format not in EXPORT_FORMATS:
+            raise ParameterError(f"unknown --format {format!r}; choose one of "
+                                 f"{', '.join(EXPORT_FORMATS)}")
+        with _reading(db) as store:
+            infos = store.clips(kind)
+            if clip_id:
+                wanted = set(clip_id)
+                missing = sorted(wanted - {c.id for c in infos})
+                if missing:
+                    raise ParameterError(f"{db}: no clip(s) with id {missing}"
+                                         f"{f' of kind {kind!r}' if kind else ''}")
+                infos = [c for c in infos if c.id in wanted]
+            if not infos:
+                raise ParameterError(f"{db}: no clips{f' of kind {kind!r}' if kind else ''} "
+                                     "to export")
+            out.mkdir(parents=True, exist_ok=True)
+            manifest = []
+            for info in infos:
+                traj = store.get_clip(info.id)
+                safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in info.name)
+                path = out / f"{info.id:06d}_{safe or 'clip'}.{format}"
+                if format == "npz":
+                    traj.to_npz(path)
+                else:
+                    traj.to_csv(path)
+                manifest.append({"id": info.id, "file": path.name, "name": info.name,
+                                 "kind": info.kind, "units": info.units,
+                                 "labels": info.labels, "query": info.query,
+                                 "groups": [list(g) for g in info.groups]})
+        write_json_atomic(out / "clips.json", {"format": format, "store": str(db),
+                                               "clips": manifest})
+        console.print(f"exported {len(manifest)} clip(s) as {format.upper()} to "
+                      f"[bold]{escape(str(out))}[/] (index: clips.json)", soft_wrap=True)
