@@ -13,7 +13,7 @@ from motorbase.coupling import ILC, CoupledArmsPlant, GoalChange, RelativePositi
 from motorbase.sim import BoxSpring, PointMassArms
 
 dt, tau = 0.005, 2.0
-t = dt * np.arange(int(round(tau / dt)) + 1)
+t = dt * np.arange(round(tau / dt) + 1)
 s = t / tau
 mj = 10 * s**3 - 15 * s**4 + 6 * s**5
 leader = np.c_[0.4 * mj, 0 * s, 0.1 * np.sin(np.pi * s)]                  # m

@@ -11,8 +11,10 @@ import numpy as np
 from motorbase import Trajectory
 from motorbase.generalize import Generalizer
 
-def reach(q, t=np.linspace(0.0, 1.0, 201)):
+
+def reach(q, t=None):
     """A 1 s reach from the origin to q with a detour that depends non-linearly on q[0]."""
+    t = np.linspace(0.0, 1.0, 201) if t is None else t
     q = np.asarray(q, dtype=float)
     s = 10 * t**3 - 15 * t**4 + 6 * t**5
     return Trajectory(t, np.c_[q[0] * s, q[1] * s + 0.1 * np.sin(np.pi * s) * np.cos(4 * q[0])])

@@ -20,7 +20,7 @@ def smooth(u):
 
 
 dt, tau = 0.005, 2.0
-t = dt * np.arange(int(round(tau / dt)) + 1)
+t = dt * np.arange(round(tau / dt) + 1)
 s = t / tau
 x = 0.3 * smooth((s - 0.15) / 0.7)                                       # wipe 0.3 m along x
 z = 0.05 - 0.057 * (smooth(s / 0.25) - smooth((s - 0.8) / 0.2))          # 7 mm into the table

@@ -11,7 +11,7 @@ import numpy as np
 from motorbase.agents import AgentPlan, InteractionLearner, SpringPair
 
 h, alpha, beta = 2e-3, 25.0, 6.25
-t = np.arange(int(round(2.5 / h)) + 1) * h
+t = np.arange(round(2.5 / h) + 1) * h
 s = np.clip(t / 2.0, 0, 1)
 mj = 10 * s**3 - 15 * s**4 + 6 * s**5
 

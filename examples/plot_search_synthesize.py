@@ -7,7 +7,6 @@ minimal jerk and fits a ModifiedDMP (Deniša & Ude 2015).
 """
 
 import matplotlib.pyplot as plt
-import numpy as np
 
 from motorbase.database import SearchIndex
 from motorbase.database.synthesize import synthesize

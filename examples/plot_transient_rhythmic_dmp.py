@@ -8,7 +8,7 @@ start-up because its phase starts inside a limit cycle and spirals out to it.
 import matplotlib.pyplot as plt
 import numpy as np
 
-from motorbase import RhythmicDMP, TransientRhythmicDMP, Trajectory
+from motorbase import RhythmicDMP, Trajectory, TransientRhythmicDMP
 
 dt, period, t_tr = 0.005, 1.2, 2.5
 t = np.arange(0.0, 8 * period, dt)

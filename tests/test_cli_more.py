@@ -15,7 +15,7 @@ from motorbase.database import MotionStore
 from motorbase.datasets import minimum_jerk
 
 typer_testing = pytest.importorskip("typer.testing")
-from motorbase.cli import app  # noqa: E402
+from motorbase.cli import app
 
 runner = typer_testing.CliRunner()
 

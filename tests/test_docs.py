@@ -14,7 +14,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-BLOCK = re.compile(r"^```python[ \t]*\n(.*?)^```", re.S | re.M)
+BLOCK = re.compile(r"^```python[ \t]*\n(.*?)^```", re.DOTALL | re.MULTILINE)
 PRIVATE = re.compile(r"(?<![\w.])(?:motorbase(?:\.\w+)*\._\w+|\w+\._(?!_)\w+)")
 
 
@@ -35,7 +35,7 @@ def test_python_blocks_run_in_order(page, tmp_path, monkeypatch):
     namespace: dict = {"__name__": f"docs_{page.stem}"}
     for number, code in enumerate(blocks, start=1):
         try:
-            exec(compile(code, f"{page.name} block {number}", "exec"), namespace)
+            exec(compile(code, f"{page.name} block {number}", "exec"), namespace)  # noqa: S102
         except ModuleNotFoundError as exc:
             pytest.skip(f"{page.name} block {number} needs {exc.name}")
         except Exception as exc:  # pragma: no cover - the failure message is the point
@@ -67,3 +67,28 @@ def test_docs_cite_papers_not_internal_documents(page):
     """References name a paper (author, year), never a document the reader does not have."""
     for number, line in enumerate(page.read_text(encoding="utf-8").splitlines(), start=1):
         assert not INTERNAL_REFS.search(line), f"{page.name}:{number}: {line.strip()}"
+
+
+def test_cli_md_documents_every_command_and_option():
+    """docs/cli.md names every command of ``motorbase`` and every ``--option`` of it."""
+    typer = pytest.importorskip("typer")
+    from motorbase.cli import app
+
+    text = (ROOT / "docs" / "cli.md").read_text(encoding="utf-8")
+    missing = []
+
+    def walk(command, path):
+        if hasattr(command, "commands"):
+            for name, sub in command.commands.items():
+                walk(sub, [*path, name])
+            return
+        name = " ".join(path)
+        if f"motorbase {name}" not in text:
+            missing.append(f"command 'motorbase {name}'")
+        for param in command.params:
+            for opt in param.opts:
+                if opt.startswith("--") and opt not in text:
+                    missing.append(f"option {opt} of 'motorbase {name}'")
+
+    walk(typer.main.get_command(app), [])
+    assert not missing, "docs/cli.md does not mention: " + "; ".join(missing)

@@ -12,10 +12,16 @@ import numpy as np
 import pytest
 
 from motorbase.errors import ParameterError
-from motorbase.report import load_results, render_report, write_report
+from motorbase.report import load_results, render_report
 from motorbase.report._format import format_number, header, metrics_html, split_unit
-from motorbase.scenarios import (SCENARIOS, ScenarioResult, Target, evaluate_targets,
-                                 get_scenario, run_scenario)
+from motorbase.scenarios import (
+    SCENARIOS,
+    ScenarioResult,
+    Target,
+    evaluate_targets,
+    get_scenario,
+    run_scenario,
+)
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 # references to documents a reader of the report does not have

@@ -69,6 +69,7 @@ def browser():
 def _open(browser, path, shot):
     """Load ``path``; return the page and what went wrong (console errors, requests)."""
     context = browser.new_context(viewport={"width": 1280, "height": 1600})
+    context.set_default_timeout(300_000)       # a loaded 2-core CI machine renders slowly
     problems: list[str] = []
     url = path.resolve().as_uri()
 
@@ -85,7 +86,7 @@ def _open(browser, path, shot):
             if m.type in ("error", "warning") else None)
     page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
     page.on("requestfailed", lambda r: problems.append(f"failed request: {r.url}"))
-    page.goto(url, wait_until="load")
+    page.goto(url, wait_until="load", timeout=300_000)
     page.screenshot(path=str(shot), full_page=False)
     return page, problems
 

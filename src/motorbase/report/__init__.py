@@ -9,5 +9,10 @@ from ._results import load_results
 from .html import render_report, write_report
 from .interactive import render_interactive_report, write_interactive_report
 
-__all__ = ["write_report", "render_report", "write_interactive_report",
-           "render_interactive_report", "load_results"]
+__all__ = [
+    "load_results",
+    "render_interactive_report",
+    "render_report",
+    "write_interactive_report",
+    "write_report",
+]

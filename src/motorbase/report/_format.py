@@ -13,8 +13,15 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["format_number", "format_value", "split_unit", "header", "metrics_html",
-           "table_html", "SORT_SCRIPT"]
+__all__ = [
+    "SORT_SCRIPT",
+    "format_number",
+    "format_value",
+    "header",
+    "metrics_html",
+    "split_unit",
+    "table_html",
+]
 
 # unit tokens of metric names -> how the report writes them (longest patterns first)
 _UNITS: list[tuple[tuple[str, ...], str]] = [

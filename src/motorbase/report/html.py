@@ -26,7 +26,8 @@ from typing import Any
 from ..scenarios._base import ScenarioResult, to_jsonable
 from ._format import SORT_SCRIPT, format_value, metrics_html, split_unit
 
-__all__ = ["write_report", "render_report", "scenario_texts", "run_sizes", "targets_html"]
+__all__ = ["failure_sections", "page_top", "render_report", "run_sizes", "scenario_texts",
+           "section_intro", "targets_html", "write_report", "write_text_atomic"]
 
 _CSS = """
 body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; margin: 2em auto;
@@ -149,9 +150,11 @@ def _figures_html(result: ScenarioResult, out_dir: Path, embed: bool,
     return figures
 
 
-def _section(result: ScenarioResult, out_dir: Path, embed: bool, title: str | None) -> str:
+def section_intro(result: ScenarioResult, title: str | None) -> list[str]:
+    """A section's opening, shared by both reports: heading, title, wall time, targets,
+    the scenario's paragraph and the small-run note (the ``<section>`` is left open)."""
     name = result.name or "scenario"
-    about, captions, size_keys = scenario_texts(name)
+    about, _, size_keys = scenario_texts(name)
     parts = [f"<section id=\"{html.escape(name)}\"><h2>{html.escape(name)}</h2>"]
     if title:
         parts.append(f"<p><b>{html.escape(title)}</b></p>")
@@ -161,6 +164,33 @@ def _section(result: ScenarioResult, out_dir: Path, embed: bool, title: str | No
     if about:
         parts.append(f"<p class=\"about\">{html.escape(about)}</p>")
     parts.append(_small_note(result, size_keys))
+    return parts
+
+
+def page_top(results: list[ScenarioResult], failures: Mapping[str, str], heading: str,
+             note: str) -> list[str]:
+    """Heading, a meta line ending in ``note``, the overview table and the navigation."""
+    from .. import __version__
+
+    names = [r.name or "scenario" for r in results] + list(failures)
+    nav = " ".join(f"<a href=\"#{html.escape(n)}\">{html.escape(n)}</a>" for n in names)
+    small = " Small run (--small)." if any(r.small for r in results) else ""
+    meta = (f"<p class=\"meta\">motorbase {html.escape(__version__)}, {html.escape(note)}"
+            f"{small}</p>")
+    return [f"<h1>{html.escape(heading)}</h1>", meta, _overview(results, failures),
+            f"<nav>{nav}</nav>"]
+
+
+def failure_sections(failures: Mapping[str, str]) -> list[str]:
+    """One section per scenario that did not run, with its error message."""
+    return [f"<section id=\"{html.escape(name)}\"><h2>{html.escape(name)}</h2>"
+            f"<p class=\"failed\">failed: {html.escape(message)}</p></section>"
+            for name, message in failures.items()]
+
+
+def _section(result: ScenarioResult, out_dir: Path, embed: bool, title: str | None) -> str:
+    parts = section_intro(result, title)
+    _, captions, _ = scenario_texts(result.name or "scenario")
     parts.extend(_figures_html(result, out_dir, embed, captions))
     parts.append("<h3>All metrics</h3>")
     parts.append(metrics_html(to_jsonable(result.metrics)))
@@ -196,20 +226,10 @@ def render_report(results: Iterable[ScenarioResult], out_dir: str | Path, embed:
     results = list(results)
     failures = dict(failures or {})
     titles = dict(titles or {})
-    names = [r.name or "scenario" for r in results] + list(failures)
-    nav = " ".join(f"<a href=\"#{html.escape(n)}\">{html.escape(n)}</a>" for n in names)
     stamp = _dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
-    from .. import __version__
-
-    small = any(r.small for r in results)
-    body = [f"<h1>{html.escape(heading)}</h1>",
-            f"<p class=\"meta\">motorbase {html.escape(__version__)}, generated {stamp}"
-            f"{' — small run (--small)' if small else ''}</p>",
-            _overview(results, failures), f"<nav>{nav}</nav>"]
+    body = page_top(results, failures, heading, f"generated {stamp}.")
     body += [_section(r, out_dir, embed, titles.get(r.name)) for r in results]
-    for name, message in failures.items():
-        body.append(f"<section id=\"{html.escape(name)}\"><h2>{html.escape(name)}</h2>"
-                    f"<p class=\"failed\">failed: {html.escape(message)}</p></section>")
+    body += failure_sections(failures)
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             f"<title>{html.escape(heading)}</title><style>{_CSS}</style></head>"
             f"<body>\n{chr(10).join(body)}\n<script>{SORT_SCRIPT}</script></body></html>\n")

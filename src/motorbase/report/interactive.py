@@ -34,9 +34,9 @@ from typing import Any
 from ..errors import MissingExtraError
 from ..scenarios._base import ScenarioResult, to_jsonable
 from ._format import SORT_SCRIPT, header, metrics_html, split_unit
-from .html import _CSS, _overview, _small_note, scenario_texts, targets_html, write_text_atomic
+from .html import _CSS, failure_sections, page_top, section_intro, write_text_atomic
 
-__all__ = ["write_interactive_report", "render_interactive_report", "series_figure"]
+__all__ = ["render_interactive_report", "series_figure", "write_interactive_report"]
 
 _PALETTE = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442",
             "#000000"]
@@ -162,14 +162,7 @@ def _figure_div(fig: Any, div_id: str, caption: str, number: int) -> str:
 
 def _section(result: ScenarioResult, title: str | None) -> str:
     name = result.name or "scenario"
-    about, _captions, size_keys = scenario_texts(name)
-    parts = [f'<section id="{html.escape(name)}"><h2>{html.escape(name)}</h2>']
-    if title:
-        parts.append(f"<p><b>{html.escape(title)}</b></p>")
-    parts.append(targets_html(result))
-    if about:
-        parts.append(f'<p class="about">{html.escape(about)}</p>')
-    parts.append(_small_note(result, size_keys))
+    parts = section_intro(result, title)
     number = 0
     for key, spec in result.series.items():
         number += 1
@@ -203,19 +196,10 @@ def render_interactive_report(results: Iterable[ScenarioResult],
     results = list(results)
     failures = dict(failures or {})
     titles = dict(titles or {})
-    from .. import __version__
-
-    names = [r.name for r in results] + list(failures)
-    nav = " ".join(f'<a href="#{html.escape(n)}">{html.escape(n)}</a>' for n in names)
-    body = [f"<h1>{html.escape(heading)}</h1>",
-            f'<p class="meta">motorbase {html.escape(__version__)}; zoom by dragging, '
-            "double-click to reset, hover for values, use the sliders to browse levels."
-            f"{' Small run (--small).' if any(r.small for r in results) else ''}</p>",
-            _overview(results, failures), f"<nav>{nav}</nav>"]
+    body = page_top(results, failures, heading, "interactive: zoom by dragging, double-click "
+                    "to reset, hover for values, use the sliders to browse levels.")
     body += [_section(r, titles.get(r.name)) for r in results]
-    for name, message in failures.items():
-        body.append(f'<section id="{html.escape(name)}"><h2>{html.escape(name)}</h2>'
-                    f'<p class="failed">failed: {html.escape(message)}</p></section>')
+    body += failure_sections(failures)
     plotly_js = offline.get_plotlyjs()
     css = _CSS + "figure.interactive { border: 1px solid #ddd; padding: .3em; }\n"
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["thin", "path_trace", "time_traces"]
+__all__ = ["path_trace", "thin", "time_traces"]
 
 
 def thin(values: np.ndarray, max_points: int = 400) -> np.ndarray:
