@@ -8,6 +8,7 @@ Commands::
     motorbase fit DEMO.npz|DEMO.csv -o prim.json [--n-basis 50] [--kind dmp] [--param K=V]
     motorbase rollout prim.json -o out.csv|out.npz [--goal 1,2] [--y0 0,0] [--tau S] [--dt S]
     motorbase bench [ARGS ...]                         benchmarks/bench_dmp.py (source checkout)
+    motorbase serve prim.json [--rate 250] [--transport stdout|bag|dds] [--topic T] [--limits L]
     motorbase db import PATH... [--db motorbase.db] [--kind K] [--label K=V] [--query 1,2]
     motorbase db build [--db] [--name default] [--split pca|kmeans] [--epsilon E] ...
     motorbase db info [--db]                           clips, groups, indexes and their params
@@ -47,6 +48,7 @@ from ._cli_common import (
     typer,
 )
 from .cli_db import db_app
+from .cli_runtime import register as _register_runtime
 from .errors import MotorbaseError, ParameterError
 
 __all__ = ["app", "main", "PRIMITIVE_KINDS", "EXIT_ERROR", "EXIT_TARGET_FAILED"]
@@ -146,6 +148,7 @@ def _targets_table(results: list[Any]) -> Table:
     table = Table(title="targets")
     for column in ("scenario", "metric", "value", "cmp", "threshold", "passed"):
         table.add_column(column, no_wrap=column != "metric",
+                         overflow="fold" if column == "metric" else "ellipsis",
                          justify="right" if column in ("value", "threshold") else "left")
     for result in results:
         for outcome in result.targets:
@@ -384,6 +387,7 @@ def rollout(
 
 # ------------------------------------------------------------ db sub-app (motorbase.cli_db)
 app.add_typer(db_app, name="db")
+_register_runtime(app)
 
 
 def _find_benchmark() -> Path | None:
@@ -398,19 +402,41 @@ def _find_benchmark() -> Path | None:
 
 @app.command()
 def recognize(
-    db: Annotated[Path, typer.Option("--db", help="motion store with paired recordings")],
-    stream: Annotated[Path, typer.Option("--stream", help="passer observations (.npz/.csv)")],
+    db: Annotated[str, typer.Option("--db", help="motion store with paired recordings "
+                                              "(SQLite file or postgresql:// URL)")],
+    stream: Annotated[Optional[Path], typer.Option(
+        "--stream", help="passer observations (.npz/.csv)")] = None,
     index: Annotated[str, typer.Option(help="name of the paired index in the store")] = "handover",
     build: Annotated[bool, typer.Option(help="build and save the index if it is missing")] = False,
     every: Annotated[int, typer.Option(help="print every N-th frame")] = 10,
     fmt: Annotated[str, typer.Option(
         "--format", help="table (rounded, fits 80 columns), csv or json (every column)")
     ] = "table",
+    live: Annotated[Optional[str], typer.Option(
+        "--live", help="dds:TOPIC -- recognise frames (Float64MultiArray) streamed live")] = None,
+    rate: Annotated[float, typer.Option("--rate", help="--live: loop rate (Hz)")] = 100.0,
+    timeout: Annotated[float, typer.Option(
+        "--timeout", help="--live: stop after S seconds without a frame")] = 2.0,
+    duration: Annotated[Optional[float], typer.Option(
+        "--duration", help="--live: stop after S seconds")] = None,
+    command_topic: Annotated[Optional[str], typer.Option(
+        "--command-topic", help="--live: publish the retargeted arm command here (DDS)")] = None,
+    priority: Annotated[Optional[int], typer.Option(
+        "--priority", help="--live: SCHED_FIFO priority of the loop")] = None,
 ) -> None:
-    """Replay a recorded passer stream frame by frame: matched node, progress, robot pose."""
+    """Replay a recorded passer stream frame by frame (--stream), or recognise one streamed
+    live over DDS (--live dds:TOPIC): matched node, progress, robot pose."""
     from .recognition.cli_support import recognize_command
 
+    if live is not None:
+        from .cli_runtime import recognize_live
+
+        with _cli_errors():
+            recognize_live(db, index, live, rate, duration, timeout, command_topic, priority)
+        return
     with _cli_errors():
+        if stream is None:
+            raise ParameterError("give --stream FILE (a recording) or --live dds:TOPIC")
         if fmt not in RECOGNIZE_FORMATS:
             raise ParameterError(f"unknown --format {fmt!r}; choose one of "
                                  f"{', '.join(RECOGNIZE_FORMATS)}")

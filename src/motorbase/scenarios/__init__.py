@@ -26,6 +26,10 @@ SCENARIOS: dict[str, str] = {
     "ilc": "motorbase.scenarios.ilc",
     "discovery": "motorbase.scenarios.discovery",
     "handover": "motorbase.scenarios.handover",
+    "gait": "motorbase.scenarios.gait",
+    "promp": "motorbase.scenarios.promp",
+    "policy": "motorbase.scenarios.policy",
+    "runtime": "motorbase.scenarios.runtime",
 }
 
 __all__ = ["SCENARIOS", "ScenarioResult", "Target", "TargetOutcome", "evaluate_targets", "ProgressCallback", "run_scenario", "get_scenario",

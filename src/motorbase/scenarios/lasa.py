@@ -13,8 +13,13 @@ Metrics (all positions in mm, times in ms):
   others (human variability plus generalisation error); ``heldout_rmse_mm_mean_by_scaling``
   repeats it for the DMP forcing scalings in ``compare_scalings``;
 * ``fit_time_ms_*``, ``rollout_time_ms_*`` -- wall-clock per call;
+* ``lasa_cross`` -- the cross-shape search of issue 11 (:mod:`._lasa_cross`): one database of
+  all 210 demonstrations, 900 start-to-start queries (``cross_pairs`` of them in a small run),
+  counts of answered / refused queries and the new movements' peak speed over the demos';
 * on a few shapes: ``new_goal_end_error_mm_max`` -- distance to a shifted goal at ``t = tau``,
-  and ``time_scaling_deviation_mm_max`` -- ``rollout(tau = k tau_, dt = k dt_)`` against the
+  ``new_goal_excursion_mm_max`` -- the farthest any new-goal path leaves the box swept by the
+  demonstration's bounding box translated from its goal to the new one (``scaling="goal-start"`` on Angle: ~100 mm; the default
+  ``"pastor"``: ~0), and ``time_scaling_deviation_mm_max`` -- ``rollout(tau = k tau_, dt = k dt_)`` against the
   reproduction at the same phase (the exact discretisation makes them equal to rounding).
 """
 
@@ -32,9 +37,11 @@ from ..datasets import lasa
 from ..errors import ParameterError
 from ..primitives import DMP
 from ._base import ProgressCallback, ScenarioResult, Target, merge_config
+from ._lasa_cross import build_lasa_index, lasa_cross
 from ._series import path_trace
 
-__all__ = ["TARGETS", "ABOUT", "CAPTIONS", "run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "HEADLINE"]
+__all__ = ["TARGETS", "ABOUT", "CAPTIONS", "run", "DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE",
+           "HEADLINE"]
 
 TITLE = "LASA handwriting: DMP reproduction and generalisation on real recorded shapes"
 HEADLINE = ["rmse_mm_mean", "rmse_mm_max", "heldout_rmse_mm_mean", "fit_time_ms_mean"]
@@ -44,9 +51,9 @@ TARGETS = [
            "mean reproduction RMSE over the shapes, goal = the demonstration's end"),
     Target("rmse_mm_max", "<=", 0.05, "issue 2 (Ijspeert et al. 2013, DMP with 50 kernels)",
            "worst shape's reproduction RMSE"),
-    Target("new_goal_end_error_mm_max", "<=", 0.5, "Ijspeert et al. 2013, Sec. 2.1 (goal "
+    Target("new_goal_end_error_mm_max", "<=", 0.5, "Ijspeert et al. 2013, eqs. 2.1-2.3 (goal "
            "convergence)", "a shifted goal is reached at t = tau"),
-    Target("time_scaling_deviation_mm_max", "<=", 1e-6, "Ijspeert et al. 2013, eq. 1-2 "
+    Target("time_scaling_deviation_mm_max", "<=", 1e-6, "Ijspeert et al. 2013, eqs. 2.1-2.3 "
            "(temporal scaling by tau)", "rollout at k tau with step k dt equals the reproduction"),
     Target("n_shapes", ">=", 30, "Khansari-Zadeh & Billard 2011 (the 30 LASA shapes)",
            "every shape of the data set was fitted", small=False),
@@ -75,15 +82,16 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "shapes": "all",                     # "all" or a list of shape names
     "demo": 0,                           # demonstration (0-6) each DMP is fitted to
     "n_basis": 50,
-    "dmp": {},                           # further DMP hyper-parameters, e.g. {"scaling": "pastor"}
+    "dmp": {},                           # further DMP hyper-parameters, e.g. {"scaling": "amplitude"}
     "heldout": True,                     # compare against the other 6 demonstrations
-    "compare_scalings": ["pastor"],      # held-out error also with these DMP scalings
+    "compare_scalings": ["goal-start"],  # held-out error also with these DMP scalings
     "generalization_shapes": ["Angle", "Sshape", "Snake"],
     "goal_offsets_mm": [[12.0, 0.0], [-8.0, 10.0], [0.0, -12.0]],
     "tau_scales": [0.5, 2.0],
+    "cross_pairs": None,                 # lasa_cross: None = all 30 x 30 queries, 0 = skip
 }
 SMALL_CONFIG: dict[str, Any] = {**DEFAULT_CONFIG, "shapes": ["Angle", "Sine", "Snake"],
-                                "generalization_shapes": ["Angle"]}
+                                "generalization_shapes": ["Angle"], "cross_pairs": 30}
 
 
 def _rmse(a: np.ndarray, b: np.ndarray) -> float:
@@ -160,6 +168,13 @@ def _generalize(fitted: dict[str, Any], cfg: dict[str, Any]) -> dict[str, Any]:
     goals = dmp.goal_ + np.asarray(cfg["goal_offsets_mm"], dtype=float)
     paths = dmp.rollout_batch(goals=goals)                      # (B, T, 2)
     end_error = float(np.max(np.linalg.norm(paths[:, -1] - goals, axis=1)))
+    # how far each new-goal path leaves the box swept by the demonstration's bounding box
+    # when it is translated from the old goal to the new one
+    shift = goals - dmp.goal_                                             # (B, 2)
+    lo = (fitted["demo"].y.min(axis=0) + np.minimum(shift, 0.0))[:, None, :]   # (B, 1, 2)
+    hi = (fitted["demo"].y.max(axis=0) + np.maximum(shift, 0.0))[:, None, :]
+    outside = np.maximum(lo - paths, 0.0) + np.maximum(paths - hi, 0.0)
+    excursion = float(np.max(np.linalg.norm(outside, axis=2)))
     scaled = {}
     deviation = 0.0
     for k in cfg["tau_scales"]:
@@ -168,7 +183,8 @@ def _generalize(fitted: dict[str, Any], cfg: dict[str, Any]) -> dict[str, Any]:
         scaled[k] = out
         n = min(out.n_steps, repro.n_steps)
         deviation = max(deviation, float(np.max(np.abs(out.y[:n] - repro.y[:n]))))
-    return {"goals": goals, "paths": paths, "end_error": end_error, "scaled": scaled,
+    return {"goals": goals, "paths": paths, "end_error": end_error, "excursion": excursion,
+            "scaled": scaled,
             "deviation": deviation}
 
 
@@ -296,6 +312,7 @@ def _summary(fits: list[dict[str, Any]], gens: list[dict[str, Any]],
     if gens:
         metrics["generalization_shapes"] = [g["name"] for g in gens]
         metrics["new_goal_end_error_mm_max"] = max(g["end_error"] for g in gens)
+        metrics["new_goal_excursion_mm_max"] = max(g["excursion"] for g in gens)
         metrics["time_scaling_deviation_mm_max"] = max(g["deviation"] for g in gens)
     metrics["rmse_mm"] = rmse
     if cfg["heldout"]:
@@ -352,9 +369,24 @@ def run(config: dict[str, Any] | None, out_dir: Path,
     report(done + 2, total, "plot generalisation")
     if items:
         figures["generalization"] = _plot_generalization(items, out_dir)
-    report(total, total, "done")
     metrics = _summary(fits, [g for _, g in items], cfg)
+    if cfg["cross_pairs"] != 0:
+        report(total - 1, total, "cross-shape search (limits)")
+        index, demo_speed = build_lasa_index(lasa.load_all())
+        metrics["lasa_cross"] = lasa_cross(index, lasa.load_all(), demo_speed, cfg["cross_pairs"])
+    report(total, total, "done")
     return ScenarioResult(metrics=metrics, figures=figures, series=_series(fits))
+
+
+# the cross-shape search of issue 11 (``lasa_cross``, see :mod:`._lasa_cross`)
+TARGETS += [
+    Target("lasa_cross.answered_beyond_limits", "==", 0, "issue 11",
+           "no new LASA movement breaks the limits derived from the demonstrations"),
+    Target("lasa_cross.max_speed_ratio", "<=", 1.5, "issue 11",
+           "peak speed of every new movement <= 1.5 x the demonstrations' peak"),
+    Target("lasa_cross.n_queries", "==", 900, "issue 11",
+           "all 30 x 30 shape-to-shape queries answered or refused", small=False),
+]
 
 
 def _series(fits: list[dict[str, Any]]) -> dict[str, Any]:

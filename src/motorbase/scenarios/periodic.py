@@ -56,7 +56,7 @@ TARGETS = [
            "limit-cycle attractor)", "from rest starts in +-2 amplitudes: distance to the cycle "
            "after 5 periods"),
     Target("period_error_rel", "<=", 0.01, "issue 3", "period estimated from the demonstration"),
-    Target("change_orbital_distance_rel", "<=", 0.01, "Ijspeert et al. 2013, Sec. 2.2 "
+    Target("change_orbital_distance_rel", "<=", 0.01, "Ijspeert et al. 2013 "
            "(rhythmic DMP: period and amplitude as parameters)",
            "after an online change of period and amplitude: distance to the exact new cycle"),
     Target("startup_improvement_factor", ">=", 10, "issue 3 (Ernesti et al. 2012: the "
