@@ -47,10 +47,8 @@ def _primitive():
 
 def _controller(dmp, limits, rate):
     from motorbase.runtime import ShuttleController
-    from motorbase.runtime.plan import feasible_runner
 
-    _, _, k = feasible_runner(dmp, 1.0 / rate, limits)
-    return ShuttleController(dmp, 1.0 / rate, tau=k * dmp.tau_)
+    return ShuttleController(dmp, 1.0 / rate, limits=limits)
 
 
 def in_process(rate, ticks, priority):

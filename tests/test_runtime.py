@@ -190,16 +190,15 @@ def test_runner_period_must_match_the_rate(dmp):
 
 def test_shuttle_runs_there_and_back_within_the_limits(dmp):
     from motorbase.runtime import ShuttleController
-    from motorbase.runtime.plan import feasible_runner
 
     demo = minimum_jerk(y0=[0.0, 0.0, 0.0], g=[0.3, 0.1, -0.2], duration=0.4, dt=0.002)
     limits = Limits.from_demonstrations([demo])
-    _, plan, k = feasible_runner(dmp, 0.002, limits)
-    assert limits.check(plan).ok and k >= 1.0
-    ctrl = ShuttleController(dmp, 0.002, tau=k * dmp.tau_)
+    ctrl = ShuttleController(dmp, 0.002, limits=limits)
     sink = ListSink()
-    report = StreamLoop(None, ctrl, sink, 500.0, limits=limits).run(n_ticks=3 * ctrl.leg_steps)
-    assert report.stop_reason == "duration" and ctrl.legs >= 2
+    n = ctrl.leg_steps
+    report = StreamLoop(None, ctrl, sink, 500.0, limits=limits).run(n_ticks=4 * n)
+    assert report.stop_reason == "duration" and ctrl.legs >= 2, report.error
+    assert all(k >= 1.0 for k in ctrl.stretches)
     assert np.max(np.abs(np.diff(sink.y, axis=0))) < 0.01          # continuous across legs
-    back = sink.y[2 * ctrl.leg_steps - 1]                            # end of the second leg
+    back = sink.y[n + ctrl.leg_steps - 1]                             # end of the way back
     np.testing.assert_allclose(back, dmp.y0_, atol=0.01)

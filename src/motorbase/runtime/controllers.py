@@ -82,23 +82,34 @@ class ShuttleController:
     """Run a primitive there and back again, for as long as the loop runs (soak tests).
 
     Each leg is a fresh runner of ``primitive`` at period ``dt``: start -> goal, then back
-    to the start (``runner(y0=here, yd0=velocity here, goal=start)``), and so on; each leg
-    starts from the position and velocity where the last one ended, so both are continuous
-    across legs. A leg lasts ``settle`` times the primitive's duration, so that it has come
-    to rest at its goal; the acceleration still steps by the new leg's initial acceleration
-    (a DMP starts with ``ydd(0) = (alpha_z beta_z (g - y0) + f(1)) / tau^2``, small for a
-    demonstration that started at rest), which the loop's limit check sees.
+    to the start from where the last leg ended (``y0`` = here, ``yd0`` = the velocity here),
+    and so on, so positions and velocities are continuous across legs. With ``limits`` each
+    leg is made feasible on its own (:func:`~motorbase.runtime.plan.feasible_runner`: the
+    way back is a different movement -- with ``scaling="pastor"`` a moved goal shifts the
+    shape instead of mirroring it -- and the new leg's start is a step in acceleration,
+    ``ydd(0) = (alpha_z beta_z (g - y0) + f(1)) / tau^2``, which the loop's check charges).
+    A leg lasts ``settle`` times its (stretched) duration, so that it has come to rest.
+    ``stretches`` lists each leg's stretch.
     """
 
     def __init__(self, primitive: Any, dt: float, tau: float | None = None,
-                 settle: float = 1.5) -> None:
-        self.primitive, self.dt, self.tau = primitive, float(dt), tau
-        first = primitive.runner(dt=self.dt, tau=tau)
+                 settle: float = 1.5, limits: Any = None) -> None:
+        from .plan import feasible_runner
+
+        self._plan = feasible_runner
+        self.primitive, self.dt, self.limits = primitive, float(dt), limits
+        self.tau = float(primitive.tau_ if tau is None else tau)
+        self.settle = float(settle)
+        first, _, k = feasible_runner(primitive, self.dt, limits, tau=self.tau)
         self._ends = (np.asarray(first.y, dtype=float), np.asarray(primitive.goal_, dtype=float))
-        self.leg_steps = int(round(float(settle) * (tau or primitive.tau_) / self.dt))
         self.n_dims = int(self._ends[0].shape[0])
         self._start = (self._ends[0].copy(), np.asarray(first.yd, dtype=float))
-        self.runner, self.legs = first, 0
+        self.runner, self.legs, self.stretches = first, 0, [k]
+
+    @property
+    def leg_steps(self) -> int:
+        """Steps of the current leg."""
+        return int(round(self.settle * self.stretches[-1] * self.tau / self.dt))
 
     @property
     def start(self) -> tuple[np.ndarray, np.ndarray]:
@@ -108,8 +119,9 @@ class ShuttleController:
         if self.runner.n_steps >= self.leg_steps:
             self.legs += 1
             goal = self._ends[1] if self.legs % 2 == 0 else self._ends[0]
-            self.runner = self.primitive.runner(y0=self.runner.y, goal=goal, dt=self.dt,
-                                                tau=self.tau, yd0=self.runner.yd)
+            self.runner, _, k = self._plan(self.primitive, self.dt, self.limits, goal=goal,
+                                           y0=self.runner.y, yd0=self.runner.yd, tau=self.tau)
+            self.stretches.append(k)
         y, yd = self.runner.step()
         return np.asarray(y, dtype=float), np.asarray(yd, dtype=float)
 

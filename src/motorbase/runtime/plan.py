@@ -37,7 +37,8 @@ def _first_violation(plan: Any, limits: Limits, dt: float) -> InfeasibleMovement
 
 def feasible_runner(primitive: Any, dt: float, limits: Limits | None = None,
                     goal: ArrayLike | None = None, y0: ArrayLike | None = None,
-                    tau: float | None = None, max_tries: int = 50) -> tuple[Any, Any, float]:
+                    tau: float | None = None, max_tries: int = 50,
+                    yd0: ArrayLike | None = None) -> tuple[Any, Any, float]:
     """``(runner, plan, k)``: a runner whose whole plan respects ``limits``.
 
     Parameters
@@ -50,6 +51,8 @@ def feasible_runner(primitive: Any, dt: float, limits: Limits | None = None,
     goal, y0 : array-like, shape (D,), optional
     tau : float, optional
         Requested time constant (s); default the primitive's.
+    yd0 : array-like, shape (D,), optional
+        Start velocity (units/s); default the primitive's (scaled by the stretch).
 
     Returns
     -------
@@ -69,7 +72,7 @@ def feasible_runner(primitive: Any, dt: float, limits: Limits | None = None,
         raise ParameterError(f"streaming needs a fitted discrete primitive with runner() and "
                              f"tau_, got {type(primitive).__name__}")
     tau = float(primitive.tau_ if tau is None else tau)
-    plan = primitive.rollout(y0=y0, goal=goal, tau=tau, dt=dt)
+    plan = primitive.rollout(y0=y0, yd0=yd0, goal=goal, tau=tau, dt=dt)
     k = 1.0
     if limits is not None:
         check = limits.check(plan)
@@ -84,13 +87,13 @@ def feasible_runner(primitive: Any, dt: float, limits: Limits | None = None,
                 raise violation
             need = max(check.factor, 1.0 if violation is None else float(violation.factor or 1))
             k *= max(1.01, need)
-            plan = primitive.rollout(y0=y0, goal=goal, tau=k * tau, dt=dt)
+            plan = primitive.rollout(y0=y0, yd0=yd0, goal=goal, tau=k * tau, dt=dt)
         else:
             raise InfeasibleMovementError(
                 f"the plan still breaks its limits after stretching tau by {k:.4g}x",
                 limit=violation.limit if violation is not None else (check.worst() or ""),
                 factor=k)
-    runner = primitive.runner(y0=y0, goal=goal, dt=dt, tau=k * tau)
+    runner = primitive.runner(y0=y0, yd0=yd0, goal=goal, dt=dt, tau=k * tau)
     if not np.allclose(runner.y, plan.y[0]):
         raise ParameterError("runner and rollout disagree on the start; report this as a bug")
     return runner, plan, k

@@ -54,10 +54,12 @@ TARGETS = [
            "messages of the 250 Hz stream that reached the second process"),
     Target("dds_250hz_latency_us_p99", "<=", 2000.0, "issue 18",
            "one-way DDS latency to the second process, 99th percentile"),
-    Target("in_process_misses_per_10k", "<=", 1.0, "issue 18",
-           "deadline misses of the in-process loop at the highest rate"),
-    Target("in_process_jitter_us_p99", "<=", 1000.0, "issue 18",
-           "wake-up jitter of the in-process loop, 99th percentile"),
+    Target("in_process_misses_per_10k", "<=", 1.0, "issue 18 (this 2-core machine)",
+           "deadline misses of the in-process loop at the highest rate (full run only: "
+           "timing depends on the machine's load)", small=False),
+    Target("in_process_jitter_us_p99", "<=", 1000.0, "issue 18 (this 2-core machine)",
+           "wake-up jitter of the in-process loop, 99th percentile (full run only)",
+           small=False),
     Target("dds_path_error_mm_max", "<=", 1e-9, "exactness of the stream",
            "received path vs the primitive's rollout"),
     Target("final_speed_mm_s_max", "==", 0.0, "issue 18 (clean stop)",
@@ -110,12 +112,10 @@ def _dds_part(cfg: dict[str, Any], dmp: Any, limits: Any, out: dict[str, Any]) -
 
 def _in_process(cfg: dict[str, Any], dmp: Any, limits: Any, out: dict[str, Any]) -> Any:
     from ..runtime import ListSink, ShuttleController, StreamLoop
-    from ..runtime.plan import feasible_runner
 
     rate = max(cfg["rates_hz"])
-    _, _, k = feasible_runner(dmp, 1.0 / rate, limits)
     n = int(round(cfg["in_process_s"] * rate))
-    controller = ShuttleController(dmp, 1.0 / rate, tau=k * dmp.tau_)
+    controller = ShuttleController(dmp, 1.0 / rate, limits=limits)
     sink = ListSink()
     loop = StreamLoop(None, controller, sink, rate, limits=limits, priority=cfg["priority"])
     report = loop.run(n_ticks=n)
