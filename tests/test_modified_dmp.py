@@ -5,6 +5,7 @@ traversed with a minimum-jerk time law over 3 s at 1 kHz, cut at t = 1 s and 2 s
 moves at 30 % and 46 % of its peak speed at the two via points and rests only at both ends.
 """
 
+import itertools
 import json
 
 import numpy as np
@@ -379,3 +380,48 @@ def _joined_cache():
     if "seq" not in _CACHE:
         _CACHE["seq"] = JoinedModifiedDMP.from_demonstration(handwriting_demo(), CUTS)
     return _CACHE["seq"]
+
+
+# -------------------------------------------------- past tau: the phase kink (issue 11 item 7)
+def _reference_with_kinks(dmp, t_end):
+    """solve_ivp (DOP853, rtol 1e-12) of the modified DMP, restarted at each kink of its input."""
+    tau, y0, g = dmp.tau_, dmp.y0_, dmp.goal_
+    scale = dmp.forcing_scale(y0, g)
+
+    def rhs(t, x):
+        u = dmp.inputs(np.array([t]), tau, y0, g, scale)[0][0]
+        return np.r_[x[2:] / tau, (u - dmp.alpha_z * (dmp.beta * x[:2] + x[2:])) / tau]
+
+    cuts = sorted({0.0, t_end, *dmp.kinks(tau)})
+    x, pieces = np.r_[y0, tau * dmp.yd0_], []
+    for a, b in itertools.pairwise(cuts):
+        sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=1e-12, atol=1e-13,
+                        dense_output=True)
+        pieces.append((a, b, sol.sol))
+        x = sol.y[:, -1]
+    return lambda ts: np.array([next(s(t)[:2] for a, b, s in pieces if a <= t <= b) for t in ts])
+
+
+@pytest.mark.parametrize("target_shape, stretch", [("exponential", 1.0137), ("linear", 1.0)])
+def test_rollout_past_tau_keeps_fourth_order(target_shape, stretch):
+    """0.1.0: O(h^2) after tau (5.9e-6 m -> 9.4e-8 m for h = 20 -> 2.5 ms); now the steps
+    across the kinks are split and the order stays 4 on both sides, on and off the grid."""
+    from conftest import make_demo
+
+    dmp = ModifiedDMP(alpha_z=50.0, target_shape=target_shape).fit(
+        make_demo(2, seed=3, duration=2.0, n_steps=2001))
+    ref = _reference_with_kinks(dmp, 2.5)
+    errors = []
+    for h in (0.02, 0.01, 0.005):
+        out = dmp.rollout(dt=h * stretch, duration=2.5)
+        after = out.t > dmp.tau_
+        err = np.abs(out.y - ref(out.t))
+        errors.append((err[~after].max(), err[after].max()))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 3.6), (errors, orders)
+    assert errors[-1][1] < 1e-9
+    # the step loop splits the same steps: runner == rollout past tau, off the grid too
+    out = dmp.rollout(dt=0.0101, duration=2.5)
+    runner = dmp.runner(dt=0.0101)
+    ys = np.array([runner.y] + [runner.step()[0] for _ in range(out.n_steps - 1)])
+    np.testing.assert_allclose(ys, out.y, atol=1e-12, rtol=0)

@@ -1,5 +1,7 @@
 """Spring-coupled agent pair: exact DMP limit, reference integrator, equilibrium, stability, bad input."""
 
+import itertools
+
 import numpy as np
 import pytest
 from conftest import make_demo
@@ -253,3 +255,49 @@ def test_agents_passing_through_each_other_raise():
     plans = (AgentPlan.constant([1.0, 0.0], n, h), AgentPlan.constant([-1.0, 0.0], n, h))
     with pytest.raises(TrajectoryError, match="passed through"):
         SpringPair(k=1.0, d=0.1, dt=h).simulate(plans, y0=np.array([[-1.0, 0.0], [1.0, 0.0]]))
+
+
+def test_modified_dmp_plans_past_tau_keep_fourth_order():
+    """Issue 11 item 7: plans of modified DMPs that run past tau (and a linear target whose ramp
+    ends at 0.3 tau) have inputs whose slope jumps; 0.1.0 integrated across the jumps with one
+    cubic hold and fell to O(h^2) (1.6e-5 m before / 3.5e-7 m after tau at h = 5 ms). The
+    plans now carry the kinks and the ETDRK4 steps across them are split (1.5e-8 / 1.3e-10 m)."""
+    mdmp = pytest.importorskip("motorbase.primitives.modified_dmp")
+    m1 = mdmp.ModifiedDMP(alpha_z=50.0).fit(make_demo(2, seed=3, duration=2.0, n_steps=2001))
+    m2 = mdmp.ModifiedDMP(alpha_z=50.0, target_shape="linear").fit(
+        make_demo(2, seed=4, duration=2.0, n_steps=2001))
+    tau, t_end = m1.tau_, 2.6
+    alpha, beta = plan_gains(m1)
+    y0, yd0 = np.stack([m1.y0_, m2.y0_]), np.stack([m1.yd0_, m2.yd0_])
+    scales = [m.forcing_scale(m.y0_, m.goal_) for m in (m1, m2)]
+
+    def rhs(t, x):                       # u_phys = u_dmp / tau^2 (AgentPlan.from_modified_dmp)
+        y, z = x[:4].reshape(2, 2), x[4:].reshape(2, 2)
+        u = np.stack([m.inputs(np.array([t]), tau, m.y0_, m.goal_, s)[0][0]
+                      for m, s in zip((m1, m2), scales)]) / tau**2
+        delta = y[0] - y[1]
+        f1 = -K * (y[0] - (y[1] + D * delta / np.linalg.norm(delta)))
+        return np.r_[z.ravel(), (u - alpha * beta * y - alpha * z
+                                 + np.stack([f1, -f1]) / M).ravel()]
+
+    cuts = sorted({0.0, t_end, *m1.kinks(tau), *m2.kinks(tau)})
+    x, pieces = np.r_[y0.ravel(), yd0.ravel()], []
+    for a, b in itertools.pairwise(cuts):
+        sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=1e-12, atol=1e-13,
+                        dense_output=True)
+        pieces.append((a, b, sol.sol))
+        x = sol.y[:, -1]
+    errors = []
+    for h in (0.02 * 1.0137, 0.01 * 1.0137, 0.005 * 1.0137):         # tau off the grid
+        n = int(np.floor(t_end / h + 1e-9)) + 1
+        plans = [AgentPlan.from_modified_dmp(m, n, dt=h) for m in (m1, m2)]
+        assert [len(p.kinks) for p in plans] == [1, 2]
+        out = SpringPair(k=K, d=D, m=M, alpha=alpha, beta=beta, dt=h).simulate(
+            plans, y0=y0, yd0=yd0)
+        ref = np.array([next(s(t)[:4] for a, b, s in pieces if a <= t <= b) for t in out.t])
+        err = np.abs(out.y - ref.reshape(-1, 2, 2))
+        after = out.t > tau
+        errors.append((err[~after].max(), err[after].max()))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 3.6), (errors, orders)
+    assert errors[-1][1] < 1e-9

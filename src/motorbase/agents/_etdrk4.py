@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..core.lti import discretize, van_loan_chain
+from ._kinks import kink_increments
 
 if TYPE_CHECKING:
     from ._plan import AgentPlan
@@ -86,8 +87,15 @@ def _integrate(w, p1, p2, alpha, beta, y, z, coupling, n_steps):
     ys, zs, ua_rec, ui_rec = np.empty(shape), np.empty(shape), np.zeros(shape), np.zeros(shape)
     spring = np.zeros((n_steps, y.shape[0], y.shape[-1]))
     ys[0], zs[0] = y, z
+    kinked: dict[int, list] = {}
+    for a, plan in enumerate((p1, p2)):          # steps across a kink of an agent's input
+        for kink in plan.kinks:
+            kinked.setdefault(kink.k, []).append((a, kink))
     for k in range(n_steps - 1):
         v = (w["inputs"] @ flat[k:k + 2].reshape(4, -1)).reshape(step_shape)
+        for a, kink in kinked.get(k, ()):
+            v[:, :, a] = kink_increments(kink, alpha, beta, coupling.dt, ud[k:k + 2, 0, :, a],
+                                         ud[k:k + 2, 1, :, a])
         coef = coupling.coefficients(k)
         y, z, (_, spring[k], ua, acc) = _etd_step(w, coupling, k, y, z, v, coef)
         _record(k, ua, acc, coef, ua_rec, ui_rec)

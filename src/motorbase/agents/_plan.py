@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
 from ..primitives._base import as_positive
+from ._kinks import PlanKink
 
 __all__ = ["AgentPlan", "plan_gains"]
 
@@ -43,7 +44,11 @@ class AgentPlan:
         Grid step (s).
     r_rate, f_rate : ndarray, same shape, optional
         Time derivatives (for the cubic input hold); default ``numpy.gradient`` with
-        ``edge_order=2`` (exact for quadratic signals).
+        ``edge_order=2`` (exact for quadratic signals). At a kink, the left-hand ones.
+    kinks : tuple of PlanKink
+        Times where the input's slope jumps, with the one-sided data the integrator needs
+        to keep its order across them (:mod:`motorbase.agents._kinks`); set by
+        :meth:`from_modified_dmp`.
     """
 
     r: np.ndarray
@@ -51,6 +56,7 @@ class AgentPlan:
     dt: float
     r_rate: np.ndarray | None = None
     f_rate: np.ndarray | None = None
+    kinks: tuple[PlanKink, ...] = ()
 
     def __post_init__(self) -> None:
         as_positive(self.dt, "AgentPlan.dt")
@@ -119,6 +125,9 @@ class AgentPlan:
         ``t = dt * arange(n_steps)`` and converts them to physical units: ``f = sigma v f(s) /
         tau^2``. Simulate with ``alpha = dmp.alpha_z / tau`` and ``beta = dmp.beta / tau``
         (see :func:`plan_gains`); then ``k = 0`` reproduces ``dmp.rollout`` to rounding error.
+        The kinks of the input (``dmp.kinks(tau)``: the phase stopping at ``tau``, a linear
+        target's ramp end) inside the grid become :class:`PlanKink` entries, so a plan that
+        runs past ``tau`` keeps the O(h^4) accuracy (0.1.0: O(h^2) after ``tau``).
         """
         dmp._check_fitted()
         tau = dmp.tau_ if tau is None else as_positive(tau, "tau")
@@ -126,12 +135,28 @@ class AgentPlan:
         y0 = dmp.y0_ if y0 is None else np.asarray(y0, dtype=float)
         goal = dmp.goal_ if goal is None else np.asarray(goal, dtype=float)
         t = dt * np.arange(int(n_steps))
-        u, du = dmp.inputs(t, tau, y0, goal, dmp.forcing_scale(y0, goal))
-        rho, drho = dmp.target_system.profile(t, tau)
-        r = y0 + (goal - y0) * rho[:, None]
-        r_rate = (goal - y0) * drho[:, None]
+        scale = dmp.forcing_scale(y0, goal)
         stiff = dmp.alpha_z * dmp.beta
-        return cls(r, (u - stiff * r) / tau**2, dt, r_rate, (du - stiff * r_rate) / tau**2)
+
+        def parts(times: np.ndarray, side: str = "left") -> tuple[np.ndarray, ...]:
+            u, du = dmp.inputs(times, tau, y0, goal, scale, side=side)
+            rho, drho = dmp.target_system.profile(times, tau, side)
+            r, r_rate = y0 + (goal - y0) * rho[:, None], (goal - y0) * drho[:, None]
+            return r, (u - stiff * r) / tau**2, r_rate, (du - stiff * r_rate) / tau**2
+
+        kinks = []
+        for kappa in dmp.kinks(tau):
+            j = kappa / dt
+            k = int(np.floor(j + 1e-9))
+            if not 0 <= k < int(n_steps) - 1:
+                continue
+            at = np.array([kappa])
+            r_k, f_k, r_left, f_left = (a[0] for a in parts(at, "left"))
+            _, _, r_right, f_right = (a[0] for a in parts(at, "right"))
+            mid = [a[0] for a in parts(np.array([(k + 0.5) * dt]))]
+            kinks.append(PlanKink(float(kappa), k, j - k <= 1e-9, r_k, f_k, r_left, f_left,
+                                  r_right, f_right, *mid))
+        return cls(*parts(t)[:2], dt, *parts(t)[2:], kinks=tuple(kinks))
 
     @property
     def n_steps(self) -> int:

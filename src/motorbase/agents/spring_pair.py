@@ -28,7 +28,9 @@ Split ``dx/dt = A x + b (u(t) + N(y))`` with the linear DMP part ``A = [[0, 1], 
   exponential. Local error O(h^5), global O(h^4) (measured order 3.9-4.0); against
   ``solve_ivp`` (DOP853, rtol 1e-12) the position error at 1 kHz is 2e-12 to 7e-12 m for a
   1.2 s movement with k = 100 N/m (1e-11 m with finite-difference plan rates;
-  tests/test_spring_pair.py, benchmarks/bench_agents.py).
+  tests/test_spring_pair.py, benchmarks/bench_agents.py). A plan's slope jumps (a modified
+  DMP past ``tau``: ``AgentPlan.kinks``) are crossed by splitting the step's input increments
+  there (:mod:`motorbase.agents._kinks`), which keeps the order 4 past ``tau``.
 * With ``k = 0`` and no ``u^A``/``u^I``, ``N = 0`` and each step *is* the exact DMP recurrence:
   the pair reproduces two independent DMP rollouts to rounding error.
 

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import inspect
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
+import numpy as np
 
 from ..core.lti import SpringDamperDiscretization, discretize
 from ..core.serialization import check_header, read_json, write_json_atomic
@@ -147,6 +149,63 @@ class SpringDamperPrimitive(Primitive):
     def discretization(self, tau: float, dt: float) -> SpringDamperDiscretization:
         """Exact discrete transformation system for ``tau`` and step ``dt`` (memoised)."""
         return discretize(self.alpha_z, self.beta, tau, dt, self.hold)
+
+    def kinked_input_terms(self, tau: float, t: np.ndarray, u: np.ndarray, du: np.ndarray,
+                           kinks: Sequence[float],
+                           one_sided: Callable[[np.ndarray, str], tuple[np.ndarray, np.ndarray]]
+                           ) -> np.ndarray:
+        """Per-step input terms on the uniform grid ``t`` for an input smooth between ``kinks``.
+
+        The cubic input hold is exact for an input that is a cubic over each step; where the
+        input's slope jumps (at the kink times ``kappa``, s, e.g. a phase that stops at
+        ``t = tau``) one hold over the step is off by O(jump h) and the global error drops to
+        O(h^2). Each step containing a kink is therefore split there: with
+        ``h_1 = kappa - t_k``, ``h_2 = t_{k+1} - kappa``,
+
+            v_k = Ad(h_2) v(h_1; u_k, u'_k, u(kappa), u'(kappa-)) + v(h_2; u(kappa), u'(kappa+), u_{k+1}, u'_{k+1})
+
+        (the exact flow of the linear system over the two smooth pieces); a kink on a grid
+        point only needs the right-hand slope at the start of the step after it.
+
+        Parameters
+        ----------
+        tau : float
+            Temporal scaling (s) of the discretisation.
+        t : ndarray, shape (T,)
+            Uniform grid (s) of ``u``; ``u``, ``du`` shape (T, ...): input and its rate, whose
+            values at kink times are the left-hand limits.
+        kinks : sequence of float
+            Times (s, same clock as ``t``) where the input's slope jumps.
+        one_sided : callable
+            ``one_sided(times, side)`` -> ``(u, du)`` at ``times`` with ``side`` ("left" /
+            "right") choosing the one-sided slope at a kink.
+
+        Returns
+        -------
+        ndarray, shape ``(T - 1, 2) + u.shape[1:]``
+        """
+        dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+        disc = self.discretization(tau, dt)
+        v = disc.input_terms(u, du)
+        for kappa in kinks:
+            j = (float(kappa) - float(t[0])) / dt if dt > 0 else -1.0
+            k = int(np.floor(j + 1e-9))
+            if not 0 <= k < t.size - 1:
+                continue
+            if j - k <= 1e-9:                   # on the grid: right-hand slope from t_k on
+                du_r = one_sided(t[k:k + 1], "right")[1][0]
+                v[k] = disc.input_terms(u[k:k + 2], np.stack([du_r, du[k + 1]]))[0]
+                continue
+            h1 = (j - k) * dt
+            first, second = self.discretization(tau, h1), self.discretization(tau, dt - h1)
+            at = np.array([float(kappa)])
+            u_k, du_left = one_sided(at, "left")
+            du_right = one_sided(at, "right")[1]
+            v1 = first.input_terms(np.stack([u[k], u_k[0]]), np.stack([du[k], du_left[0]]))[0]
+            v2 = second.input_terms(np.stack([u_k[0], u[k + 1]]), np.stack([du_right[0],
+                                                                             du[k + 1]]))[0]
+            v[k] = np.tensordot(second.Ad, v1, axes=(1, 0)) + v2
+        return v
 
     def _defaults(self, y0, yd0, goal, tau, dt):
         """Checked run arguments ``(y0, yd0, goal, tau, dt)``, each defaulting to the learned one.

@@ -153,9 +153,10 @@ class JoinedModifiedDMP:
     def _simulate(self, taus, starts, dt, n, y0, yd0, goals):
         r0s, scales = target_starts(self.segments, taus, starts, dt, y0, goals)
 
-        def inputs(k, t):
+        def inputs(k, t, side="left"):
             return self.segments[k].inputs(t, taus[k], r0s[k], goals[..., k, :], scales[k],
-                                           gated=is_gated(self.gating, k, self.segments))
+                                           gated=is_gated(self.gating, k, self.segments),
+                                           side=side)
 
         return propagate(self.segments, taus, starts, dt, n, np.stack([y0, taus[0] * yd0]),
                           inputs)[:3]
@@ -360,8 +361,8 @@ def fit_segments(demo: Trajectory, cut_times: ArrayLike, template: Any = None,
     gated = [is_gated(gating, k, segments) for k in range(len(segments))]
     if template.fit_method == "positions":
         free = propagate(segments, taus, starts, dt, n, np.stack([y0, taus[0] * demo.yd[0]]),
-                          lambda k, t: segments[k].inputs(t, taus[k], r0s[k], goals[k],
-                                                          scales[k], zero, gated[k]))
+                          lambda k, t, side="left": segments[k].inputs(
+                              t, taus[k], r0s[k], goals[k], scales[k], zero, gated[k], side))
         resp = [_basis_response(segments, taus, starts, dt, n, j, gated[j])
                 for j in range(len(segments))]
         design = np.hstack([r[0] for r in resp])
@@ -385,8 +386,8 @@ def _ridge(template):
 
 def _basis_response(segments, taus, starts, dt, n, j, gated) -> np.ndarray:
     """Response ``(y, yd, ydd, ydd_left)`` of the joined system to segment j's kernels only."""
-    def inputs(k, t):
-        return segments[j].forcing_regressors(t, taus[j], gated) if k == j else None
+    def inputs(k, t, side="left"):
+        return segments[j].forcing_regressors(t, taus[j], gated, side) if k == j else None
 
     return propagate(segments, taus, starts, dt, n, np.zeros((2, segments[j].n_basis)), inputs)
 

@@ -70,7 +70,12 @@ class ExponentialTarget:
 
     alpha_r: float = 15.0
 
-    def profile(self, t: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    def kinks(self, tau: float) -> tuple[float, ...]:
+        """Times (s) where ``d rho/dt`` jumps: none."""
+        return ()
+
+    def profile(self, t: np.ndarray, tau: float, side: str = "left"
+                ) -> tuple[np.ndarray, np.ndarray]:
         """``rho(t/tau)`` and ``d rho/dt`` (1/s), each shape of ``t``."""
         e = np.exp(-self.alpha_r * t / tau)
         return 1.0 - e, (self.alpha_r / tau) * e
@@ -82,10 +87,16 @@ class LinearTarget:
 
     fraction: float = 0.3
 
-    def profile(self, t: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
-        """``rho(t/tau)`` and ``d rho/dt`` (1/s; the left derivative at the ramp's end)."""
+    def kinks(self, tau: float) -> tuple[float, ...]:
+        """Times (s) where ``d rho/dt`` jumps: the ramp's end ``fraction * tau``."""
+        return (self.fraction * tau,)
+
+    def profile(self, t: np.ndarray, tau: float, side: str = "left"
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """``rho(t/tau)`` and ``d rho/dt`` (1/s; at the ramp's end the ``side`` derivative)."""
         t_ramp = self.fraction * tau
-        return np.minimum(t / t_ramp, 1.0), np.where(t <= t_ramp * (1 + 1e-9), 1.0 / t_ramp, 0.0)
+        inside = (t <= t_ramp * (1 + 1e-9)) if side == "left" else (t < t_ramp * (1 - 1e-9))
+        return np.minimum(t / t_ramp, 1.0), np.where(inside, 1.0 / t_ramp, 0.0)
 
 
 @dataclass(frozen=True)
@@ -95,7 +106,12 @@ class SigmoidTarget:
     slope: float = 20.0
     center: float = 0.25
 
-    def profile(self, t: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    def kinks(self, tau: float) -> tuple[float, ...]:
+        """Times (s) where ``d rho/dt`` jumps: none."""
+        return ()
+
+    def profile(self, t: np.ndarray, tau: float, side: str = "left"
+                ) -> tuple[np.ndarray, np.ndarray]:
         """``rho(t/tau)`` and ``d rho/dt`` (1/s), each shape of ``t``; ``rho(0) = 0`` exactly."""
         s0 = 1.0 / (1.0 + np.exp(self.slope * self.center))
         sig = 1.0 / (1.0 + np.exp(np.minimum(-self.slope * (t / tau - self.center), 700.0)))
@@ -176,7 +192,7 @@ def target_starts(segments, taus, starts, dt, y0, goals):
 
 
 def propagate(segments, taus, starts, dt, n_steps, x0,
-               inputs: Callable[[int, np.ndarray], tuple[np.ndarray, np.ndarray] | None]):
+               inputs: Callable[..., tuple[np.ndarray, np.ndarray] | None]):
     """Run the joined system exactly, segment by segment; no loop over samples or batch.
 
     Segment k runs from step ``starts[k]`` with ``seg.discretization(taus[k], dt)``; at its start
@@ -197,8 +213,10 @@ def propagate(segments, taus, starts, dt, n_steps, x0,
     x0 : ndarray, shape (2, ...)
         Start state ``[y, z]`` with ``z = tau_1 dy/dt``.
     inputs : callable
-        ``inputs(k, t_local) -> (u, du)`` of shape ``(len(t_local),) + x0.shape[1:]``, or
-        ``None`` for a zero input during segment k.
+        ``inputs(k, t_local, side="left") -> (u, du)`` of shape ``(len(t_local),) +
+        x0.shape[1:]``, or ``None`` for a zero input during segment k; ``side`` picks the
+        one-sided ``du`` at the segment's kinks (``seg.kinks(tau)``), where steps are split
+        (:meth:`~motorbase.primitives._base.SpringDamperPrimitive.kinked_input_terms`).
 
     Returns
     -------
@@ -219,9 +237,16 @@ def propagate(segments, taus, starts, dt, n_steps, x0,
         if k > 0:
             x = np.stack([x[0], x[1] * (tau / taus[k - 1])])
         disc = seg.discretization(tau, dt)
-        inp = inputs(k, dt * np.arange(n + 1))
-        u, du = (np.zeros((n + 1,) + x.shape[1:]),) * 2 if inp is None else inp
-        states = disc.simulate(x, disc.input_terms(u, du))
+        t_local = dt * np.arange(n + 1)
+        inp = inputs(k, t_local)
+        if inp is None:
+            u = np.zeros((n + 1,) + x.shape[1:])
+            terms = disc.input_terms(u, u)
+        else:
+            u, du = inp
+            terms = seg.kinked_input_terms(tau, t_local, u, du, seg.kinks(tau),
+                                           lambda times, side, k=k: inputs(k, times, side))
+        states = disc.simulate(x, terms)
         acc = (u - seg.alpha_z * (seg.beta * states[:, 0] + states[:, 1])) / tau**2
         m = n + 1 if k + 1 == active else n
         a = starts[k]
@@ -245,6 +270,10 @@ class _TargetSource:
 
     def inputs(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return self.seg.inputs(t, self.tau, self.r0, self.goal, self.scale, gated=self.gated)
+
+    def input_terms(self, disc: Any, t: np.ndarray) -> np.ndarray:
+        """Per-step input terms, split at the primitive's kinks (same as its rollout)."""
+        return self.seg.input_terms(t, self.tau, self.r0, self.goal, self.scale, self.gated)
 
     def phase(self, t: float) -> float:
         return float(self.seg.phase_system.value(t, self.tau))

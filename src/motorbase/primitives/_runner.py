@@ -108,8 +108,11 @@ class Runner:
         """
         k_local = self._k - self._source_k0
         t = (k_local + np.arange(n_steps + 1)) * self._dt
-        u, du = self._source.inputs(t)
-        self._V = self._disc.input_terms(u, du)
+        if hasattr(self._source, "input_terms"):       # a source with kinks splits its steps
+            self._V = self._source.input_terms(self._disc, t)
+        else:
+            u, du = self._source.inputs(t)
+            self._V = self._disc.input_terms(u, du)
         self._chunk_start = k_local
         self._j = 0
 

@@ -194,16 +194,18 @@ class ModifiedDMP(SpringDamperPrimitive):
 
 
 
-    def forcing_regressors(self, t: np.ndarray, tau: float,
-                           gated: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    def forcing_regressors(self, t: np.ndarray, tau: float, gated: bool = True,
+                           side: str = "left") -> tuple[np.ndarray, np.ndarray]:
         """Regressors ``Phi = v(t/tau) phi(s)`` and ``dPhi/dt``, each shape (T, N).
 
         ``gated=False`` gives ``v = 1`` (a segment inside a joined sequence). At the phase's kink
         ``t = tau`` the left derivative ``ds/dt = 1/tau`` is used, so a rollout (or a joined
-        segment) that ends at ``s = 1`` keeps the O(h^4) accuracy of the cubic input hold. The
-        last grid's values are memoised (key: grid, tau, gating, basis and gate parameters).
+        segment) that ends at ``s = 1`` keeps the O(h^4) accuracy of the cubic input hold;
+        ``side="right"`` gives ``ds/dt = 0`` there (for the step after the kink,
+        :meth:`input_terms`). The last grid's values are memoised (key: grid, tau, gating,
+        side, basis and gate parameters).
         """
-        key = (t.shape[0], float(t[0]), float(t[-1]), float(tau), gated, self.n_basis,
+        key = (t.shape[0], float(t[0]), float(t[-1]), float(tau), gated, side, self.n_basis,
                self.width_rule, self.gate_end, self.gate_headroom)
         cached = self.__dict__.get("_regressor_cache")
         if cached is not None and cached[0] == key:
@@ -216,7 +218,8 @@ class ModifiedDMP(SpringDamperPrimitive):
             v, dv = gate.value(q), gate.slope(q) / tau
         else:
             v, dv = np.ones_like(t), np.zeros_like(t)
-        s_rate = np.where(t <= tau * (1.0 + 1e-9), 1.0 / tau, 0.0)  # rounding-safe at s = 1
+        inside = (t <= tau * (1.0 + 1e-9)) if side == "left" else (t < tau * (1.0 - 1e-9))
+        s_rate = np.where(inside, 1.0 / tau, 0.0)                  # rounding-safe at s = 1
         value = (v[:, None] * phi, dv[:, None] * phi + (v * s_rate)[:, None] * slope)
         self.__dict__["_regressor_cache"] = (key, value)
         return value
@@ -231,7 +234,7 @@ class ModifiedDMP(SpringDamperPrimitive):
 
     def inputs(self, t: np.ndarray, tau: float, r0: np.ndarray, goal: np.ndarray,
                scale: np.ndarray, weights: np.ndarray | None = None,
-               gated: bool = True) -> tuple[np.ndarray, np.ndarray]:
+               gated: bool = True, side: str = "left") -> tuple[np.ndarray, np.ndarray]:
         """Known input ``u = alpha_z beta_z r + sigma v f`` and ``du/dt``.
 
         Parameters
@@ -244,6 +247,8 @@ class ModifiedDMP(SpringDamperPrimitive):
             Default: the fitted weights.
         gated : bool, default True
             Apply the gate ``v``; ``False`` inside a joined sequence (``gating="last"``).
+        side : {"left", "right"}
+            Which one-sided ``du/dt`` at the kinks (:meth:`kinks`).
 
         Returns
         -------
@@ -251,8 +256,8 @@ class ModifiedDMP(SpringDamperPrimitive):
         """
         w = self.weights_ if weights is None else weights
         k = self.alpha_z * self.beta
-        rho, drho = self.target_system.profile(t, tau)
-        big_phi, big_phi_dt = self.forcing_regressors(t, tau, gated)
+        rho, drho = self.target_system.profile(t, tau, side)
+        big_phi, big_phi_dt = self.forcing_regressors(t, tau, gated, side)
         lead = (1,) * (np.ndim(goal) - 1)
         col = (t.shape[0],) + (1,) * np.ndim(goal)
         f = (big_phi @ w).reshape((t.shape[0],) + lead + (w.shape[1],))
@@ -260,6 +265,24 @@ class ModifiedDMP(SpringDamperPrimitive):
         u = k * (r0 + (goal - r0) * rho.reshape(col)) + scale * f
         du = k * (goal - r0) * drho.reshape(col) + scale * fd
         return u, du
+
+    def kinks(self, tau: float) -> tuple[float, ...]:
+        """Times (s) where ``du/dt`` jumps: ``tau`` (the phase stops) and the target's."""
+        return tuple(sorted({float(tau), *self.target_system.kinks(tau)}))
+
+    def input_terms(self, t: np.ndarray, tau: float, r0: np.ndarray, goal: np.ndarray,
+                    scale: np.ndarray, gated: bool = True) -> np.ndarray:
+        """Per-step input terms of the exact discretisation on the uniform grid ``t``.
+
+        Steps across the kinks (:meth:`kinks`) are split there
+        (:meth:`~motorbase.primitives._base.SpringDamperPrimitive.kinked_input_terms`), so a
+        rollout past ``tau`` keeps the O(h^4) global error of the cubic hold (0.1.0 dropped to
+        O(h^2) after ``tau``).
+        """
+        u, du = self.inputs(t, tau, r0, goal, scale, gated=gated)
+        return self.kinked_input_terms(
+            tau, t, u, du, self.kinks(tau),
+            lambda times, side: self.inputs(times, tau, r0, goal, scale, gated=gated, side=side))
 
     # -------------------------------------------------------------------------- fit
     def fit(self, traj: Trajectory) -> ModifiedDMP:
@@ -364,8 +387,9 @@ class ModifiedDMP(SpringDamperPrimitive):
             runner = self.runner(y0, goal, dt, yd0=yd0, tau=tau)
             return runner.run(n, coupling, {"primitive": "ModifiedDMP", "coupled": True})
         disc = self.discretization(tau, dt)
-        u, du = self.inputs(t, tau, y0, goal, self.forcing_scale(y0, goal))
-        x = disc.simulate(np.stack([y0, tau * yd0]), disc.input_terms(u, du))
+        scale = self.forcing_scale(y0, goal)
+        u, _ = self.inputs(t, tau, y0, goal, scale)
+        x = disc.simulate(np.stack([y0, tau * yd0]), self.input_terms(t, tau, y0, goal, scale))
         y, z = x[:, 0], x[:, 1]
         ydd = (u - self.alpha_z * (self.beta * y + z)) / tau**2
         return Trajectory(t, y, z / tau, ydd, {"primitive": "ModifiedDMP"})
@@ -400,9 +424,9 @@ class ModifiedDMP(SpringDamperPrimitive):
         n = self._n_steps(self.tau_, dt, duration)
         t = dt * np.arange(n)
         disc = self.discretization(self.tau_, dt)
-        u, du = self.inputs(t, self.tau_, y0, g, self.forcing_scale(y0, g))
         x0 = np.stack([y0, taus_arr[:, None] * yd0])
-        y = disc.simulate(x0, disc.input_terms(u, du))[:, 0]
+        terms = self.input_terms(t, self.tau_, y0, g, self.forcing_scale(y0, g))
+        y = disc.simulate(x0, terms)[:, 0]
         return np.moveaxis(y, 0, 1)
 
     def runner(self, y0: ArrayLike | None = None, goal: ArrayLike | None = None,
