@@ -20,7 +20,8 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ORDER = ["dmp", "rhythmic", "database", "recognition", "agents"]
+ORDER = ["dmp", "rhythmic", "database", "recognition", "agents", "limits", "promp",
+         "learning", "fleet", "runtime"]
 
 
 def sections() -> list[tuple[str, Path]]:
