@@ -18,7 +18,7 @@ from motorbase.runtime import (ArraySource, CommandGuard, ListSink, PrimitiveCon
 @pytest.fixture(scope="module")
 def dmp():
     demo = minimum_jerk(y0=[0.0, 0.0, 0.0], g=[0.3, 0.1, -0.2], duration=0.4, dt=0.002)
-    return DMP(n_basis=20).fit(demo)
+    return DMP(n_basis=20, scaling="goal-start").fit(demo)     # the shuttle mirrors its legs
 
 
 def _plan(dmp, rate):

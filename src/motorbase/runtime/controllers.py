@@ -88,6 +88,12 @@ class ShuttleController:
     to rest at its goal; the acceleration still steps by the new leg's initial acceleration
     (a DMP starts with ``ydd(0) = (alpha_z beta_z (g - y0) + f(1)) / tau^2``, small for a
     demonstration that started at rest), which the loop's limit check sees.
+
+    A back leg reverses the goal, ``g' - y0' = -(g - y0)``: a :class:`~motorbase.DMP` with
+    ``scaling="goal-start"`` then runs the exact mirror of the forward stroke. With the default
+    Pastor scaling the learned forcing keeps its original direction (a new goal shifts the
+    shape rather than mirroring it), so the back leg is not the forward stroke reversed and
+    can break limits the forward one respects: fit shuttle primitives with ``"goal-start"``.
     """
 
     def __init__(self, primitive: Any, dt: float, tau: float | None = None,

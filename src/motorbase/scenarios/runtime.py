@@ -73,7 +73,8 @@ def _primitive(cfg: dict[str, Any]):
     from ..primitives import DMP
 
     demos = lasa.load_shape(cfg["shape"])
-    dmp = DMP(n_basis=int(cfg["n_basis"])).fit(demos[0])
+    # goal-start scaling: the shuttle's back legs (goal = start) mirror the learned stroke
+    dmp = DMP(n_basis=int(cfg["n_basis"]), scaling="goal-start").fit(demos[0])
     return dmp, Limits.from_demonstrations(demos, factor=float(cfg["limit_factor"])), demos
 
 
