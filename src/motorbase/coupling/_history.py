@@ -20,7 +20,7 @@ import numpy as np
 
 from .lifted import ConvergenceReport
 
-__all__ = ["ILCHistory", "MODEL_MISMATCH_TOL"]
+__all__ = ["MODEL_MISMATCH_TOL", "ILCHistory"]
 
 #: ``ILC.learn`` warns when some ``mismatch_j`` exceeds this (10 % of the first error).
 MODEL_MISMATCH_TOL = 0.1
