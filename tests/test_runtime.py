@@ -18,7 +18,7 @@ from motorbase.runtime import (ArraySource, CommandGuard, ListSink, PrimitiveCon
 @pytest.fixture(scope="module")
 def dmp():
     demo = minimum_jerk(y0=[0.0, 0.0, 0.0], g=[0.3, 0.1, -0.2], duration=0.4, dt=0.002)
-    return DMP(n_basis=20).fit(demo)
+    return DMP(n_basis=20, scaling="goal-start").fit(demo)     # the shuttle mirrors its legs
 
 
 def _plan(dmp, rate):
@@ -202,3 +202,18 @@ def test_shuttle_runs_there_and_back_within_the_limits(dmp):
     assert np.max(np.abs(np.diff(sink.y, axis=0))) < 0.01          # continuous across legs
     back = sink.y[n + ctrl.leg_steps - 1]                             # end of the way back
     np.testing.assert_allclose(back, dmp.y0_, atol=0.01)
+
+
+def test_a_controller_error_stops_the_loop_safely():
+    from motorbase.errors import InfeasibleMovementError
+
+    class Fails(_Slow):
+        def step(self, obs):
+            if self.k == 12:
+                raise InfeasibleMovementError("the next leg leaves the workspace", "workspace")
+            return super().step(obs)
+
+    sink = ListSink()
+    report = StreamLoop(None, Fails(at=-1), sink, 500.0).run(n_ticks=50)
+    assert report.stop_reason == "controller-error" and "workspace" in report.error
+    assert sink.t.size == 12 + report.n_stop_commands and sink.yd[-1, 0] == 0.0

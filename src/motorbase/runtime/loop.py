@@ -17,6 +17,9 @@ Policies (documented choices, never silent):
   never passed to the controller.
 * **Source timeout** (no valid message for ``source_timeout`` s, or the source is exhausted):
   ``"stop"`` -- stop safely; ``"hold"`` -- keep stepping the controller without observations.
+* **Controller errors**: a ``motorbase.errors`` exception from the controller (e.g. a next
+  leg that cannot be planned within the limits) stops the loop safely
+  (``stop_reason = "controller-error"``, the message in ``error``).
 * **Limits**: a command that would break a bound is not sent; the loop stops safely from the
   last sent command and reports the violation (``stop_reason = "limit"``).
 * **Stop**: every run ends with the stop of :func:`~motorbase.runtime.stop.plan_stop`, which
@@ -36,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from ..core.limits import Limits
-from ..errors import ParameterError
+from ..errors import MotorbaseError, ParameterError
 from ._clock import now_ns, sleep_until
 from ._report import LoopReport
 from .guard import CommandGuard
@@ -221,7 +224,11 @@ class StreamLoop:
                         if self.source_timeout is not None and t - last_obs_t > self.source_timeout:
                             reason = "source-timeout"
                             break
-                y, yd = self.controller.step(obs)
+                try:
+                    y, yd = self.controller.step(obs)
+                except MotorbaseError as exc:   # e.g. a next leg that cannot be planned
+                    reason, report.error = "controller-error", f"{type(exc).__name__}: {exc}"
+                    break
                 violation = guard.check(y, yd, t + self.period)
                 if violation is not None:
                     reason, report.error = "limit", str(violation)
