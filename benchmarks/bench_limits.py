@@ -18,7 +18,8 @@ Rollout (the DMP workload of ``bench_dmp.py``: 7-D, 1000 samples, dt = 1 ms, 50 
 
 Synthesize (the LASA cross-shape database of the ``lasa`` scenario: 210 clips, dt = 0.01 s;
 20 seeded start -> start queries): ``limits=None`` against the index's derived limits
-(``"index"``), medians per query, and the share of that spent in ``Limits.check``.
+(``"index"``), each query's two variants interleaved, medians over the queries of the
+per-query medians and ratios, and the time of one ``Limits.check`` of the result.
 
 All timings are interleaved (one repeat times every variant before the next), medians,
 BLAS pinned to one thread. The machine is shared (about 8 jobs on 2 cores): absolute times
@@ -109,21 +110,22 @@ def synthesize_rows(repeats: int, n_queries: int) -> tuple[list[list[str]], dict
     queries = [(shapes[names[i]][0].y[0], shapes[names[j]][1].y[0])
                for i, j in rng.integers(0, len(names), size=(n_queries, 2))]
 
-    def run_all(limits):
-        for start, goal in queries:
-            synthesize(index, start, goal, limits=limits)
-
-    med = interleaved_medians({"limits=None": lambda: run_all(None),
-                               "limits='index'": lambda: run_all("index")}, repeats)
-    trajs = [synthesize(index, s, g)[0] for s, g in queries]
-    check = interleaved_medians({"check": lambda: [index.limits.check(tr) for tr in trajs]},
-                                repeats)["check"]
-    per = {k: v / n_queries for k, v in med.items()}
-    rows = [[k, f"{1e3 * v:.2f}", f"{v / per['limits=None']:.3f}"] for k, v in per.items()]
-    rows.append(["of which Limits.check", f"{1e3 * check / n_queries:.3f}",
-                 f"{check / n_queries / per['limits=None']:.3f}"])
-    return rows, {"n_queries": n_queries, "samples_median": int(np.median([tr.n_steps
-                                                                          for tr in trajs]))}
+    per_query = []           # each query: both variants interleaved, then its check alone
+    for start, goal in queries:
+        traj = synthesize(index, start, goal)[0]
+        per_query.append({**interleaved_medians(
+            {"limits=None": lambda: synthesize(index, start, goal, limits=None),
+             "limits='index'": lambda: synthesize(index, start, goal)}, repeats),
+            "check": interleaved_medians({"c": lambda: index.limits.check(traj)}, repeats)["c"],
+            "n": traj.n_steps})
+    base = np.array([q["limits=None"] for q in per_query])
+    rows = []
+    for key, label in (("limits=None", "limits=None"), ("limits='index'", "limits='index'"),
+                       ("check", "of which Limits.check")):
+        vals = np.array([q[key] for q in per_query])
+        rows.append([label, f"{1e3 * np.median(vals):.2f}", f"{np.median(vals / base):.3f}"])
+    return rows, {"n_queries": n_queries,
+                  "samples_median": int(np.median([q["n"] for q in per_query]))}
 
 
 def table(head: list[str], rows: list[list[str]]) -> str:
@@ -150,14 +152,15 @@ def main(argv: list[str] | None = None) -> int:
         f"- **OPENBLAS_NUM_THREADS**: {os.environ.get('OPENBLAS_NUM_THREADS')}",
         f"- **load average at start**: {load}",
         f"- **mode**: {'quick' if args.quick else 'full'} (interleaved medians of {repeats} "
-        f"rollouts; synthesize: medians of {3 if args.quick else 9} passes over "
-        f"{info['n_queries']} queries)", "",
+        f"rollouts; synthesize: per query, both variants interleaved, medians of "
+        f"{3 if args.quick else 9}, over {info['n_queries']} queries)", "",
         "### DMP rollout, 7-D, 1000 samples (no cache can help: same call, same weights)", "",
         table(["variant", "median [ms]", "ratio to first row"], roll), "",
         "`limits=None` must stay within 1.10x of the baseline (issue 11).", "",
         f"### synthesize on the LASA cross-shape index (210 clips; joins of median "
         f"{info['samples_median']} samples)", "",
-        table(["variant", "per query [ms]", "ratio to limits=None"], syn), "",
+        table(["variant", "median per query [ms]", "median per-query ratio to limits=None"],
+              syn), "",
         "`limits='index'` checks the joined trajectory and, where a bound breaks, stretches "
         "the timeline and solves the join again (the time share above the check is those "
         "re-solves).", "",

@@ -74,6 +74,9 @@ class SynthesisReport:
     limit_check : dict or None
         :meth:`~motorbase.core.limits.LimitCheck.to_dict` of the joined trajectory against
         the limits applied (peak / bound ratios), None without limits.
+    n_bridge_points : int
+        Straight-line points the workspace guard added across gaps (0: the plain join
+        stayed inside the box), :func:`~motorbase.database.join.min_jerk_join`.
     """
 
     partial_paths: list
@@ -91,6 +94,7 @@ class SynthesisReport:
     objective: float
     time_scale: float = 1.0
     limit_check: dict | None = None
+    n_bridge_points: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
@@ -462,6 +466,7 @@ def synthesize(source: Any, start: ArrayLike, goal: ArrayLike, level: int = -1, 
         dmp_goal_error=float(np.linalg.norm(rollout.y[-1] - x_b)),
         fidelity_rmse=joined.fidelity_rmse, objective=joined.objective,
         time_scale=float(joined.trajectory.meta.get("time_scale", 1.0)),
-        limit_check=None if limits is None else limits.check(traj).to_dict())
+        limit_check=None if limits is None else limits.check(traj).to_dict(),
+        n_bridge_points=joined.qp.n_bridge)
     return traj.with_meta(name="synthesized", level=found.level,
                           found_level=found.found_level), encoded, report
