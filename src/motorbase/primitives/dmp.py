@@ -8,7 +8,7 @@ Per degree of freedom, with position ``y``, scaled velocity ``z = tau dy/dt`` an
     tau dx/dt = -alpha_x x,                     x(0) = 1
     f(x)      = s * x * sum_i phi_i(x) w_i,     phi_i = psi_i / sum_j psi_j
 
-The scale ``s`` is chosen by ``scaling``:
+The scale ``s`` is chosen by ``scaling`` (default ``"pastor"``):
 
 ``"goal-start"``  ``s = g - y0`` (Ijspeert et al. 2013, eq. 2.3): spatial scaling with the goal.
 ``"amplitude"``   ``s = A``, the demonstration's range ``max(y) - min(y)`` (Schaal's ``dcp.m``):
@@ -17,7 +17,15 @@ The scale ``s`` is chosen by ``scaling``:
 ``"pastor"``      Pastor et al. 2009 / Hoffmann et al. 2009 (ICRA), with ``K = alpha_z beta_z``,
                   ``D = alpha_z``: ``tau dz/dt = K (g - y) - D z - K (g - y0) x + K x sum phi_i w_i``.
                   The ``(g - y0)`` factor moves out of the forcing term, so the system stays
-                  well behaved when the goal moves or equals the start.
+                  well behaved when the goal moves or equals the start. The default: a new goal
+                  ``g'`` adds the response of the spring-damper to the input
+                  ``K (g' - g)(1 - x)``, which starts at zero and only shifts the shape, so the
+                  path stays near the demonstration's shape (on LASA held-out demonstrations:
+                  5.5 mm mean RMSE against 21 mm for ``"goal-start"``). The price: at
+                  ``t = tau`` that response still lags the goal shift by a few per cent of
+                  ``|g' - g|`` (it converges after ``tau``); use ``"goal-start"`` where the
+                  path must reach a new goal exactly at ``t = tau`` and ``g - y0`` is large in
+                  every dimension.
 
 Because the transformation system is linear in ``(y, z)`` and the phase has a closed form,
 the input is known in advance and the rollout is computed by the exact discretisation of
@@ -81,8 +89,10 @@ class DMP(SpringDamperPrimitive):
         Phase value at ``t = tau``; sets ``alpha_x = -ln(x_end)`` (tau is the duration).
     width_rule : {"reference", "jsi", "overlap"}
         Kernel width rule (:mod:`motorbase.core.basis`).
-    scaling : {"goal-start", "amplitude", "none", "pastor"}
-        Forcing-term scaling (module docstring).
+    scaling : {"pastor", "goal-start", "amplitude", "none"}, default "pastor"
+        Forcing-term scaling (module docstring). ``"goal-start"`` was the default in 0.1.0;
+        with a new goal it rescales the forcing term by ``(g' - y0)/(g - y0)`` per dimension,
+        which swings far off the shape when ``g - y0`` is small in some dimension.
     fit_method : {"positions", "forcing-ls", "forcing-lwr"}
         How ``fit`` learns the weights (module docstring).
     ridge : float, default 1e-10
@@ -113,7 +123,7 @@ class DMP(SpringDamperPrimitive):
     """
 
     def __init__(self, n_basis: int = 30, alpha_z: float = 25.0, beta_z: float | None = None,
-                 x_end: float = 0.01, width_rule: str = "reference", scaling: str = "goal-start",
+                 x_end: float = 0.01, width_rule: str = "reference", scaling: str = "pastor",
                  fit_method: str = "positions", ridge: float = 1e-10, hold: str = "cubic") -> None:
         if isinstance(n_basis, bool) or not isinstance(n_basis, (int, np.integer)) or n_basis < 2:
             raise ParameterError(f"n_basis must be an integer >= 2, got {n_basis!r}")
@@ -401,7 +411,8 @@ class DMP(SpringDamperPrimitive):
                       yd0s: ArrayLike | None = None, taus: ArrayLike | None = None,
                       dt: float | None = None, duration: float | None = None,
                       limits: Limits | None = None, policy: str = "scale",
-                      return_taus: bool = False) -> np.ndarray:
+                      return_taus: bool = False,
+                      weights: ArrayLike | None = None) -> np.ndarray:
         """Roll out a batch of goals / starts / time scalings at once (no Python loop).
 
         Parameters
@@ -424,6 +435,12 @@ class DMP(SpringDamperPrimitive):
         policy : {"scale", "raise"}
         return_taus : bool
             Also return the taus used, shape (B,) (with ``limits`` they may have grown).
+        weights : array-like, shape (B, D, N), optional
+            Per-member forcing weights (member b, dimension d: ``weights[b, d]`` replaces
+            ``weights_[:, d]``), e.g. the samples of a policy search
+            (:mod:`motorbase.learning`); default: the learned ``weights_`` for every member.
+            Not combined with ``limits`` (samples are scored, not executed; check the
+            improved primitive's rollout with ``limits``).
 
         Returns
         -------
@@ -433,10 +450,19 @@ class DMP(SpringDamperPrimitive):
         Notes
         -----
         The discrete rollout is affine in ``(y0, z0, g, s)`` (``s`` the forcing scale), so
-        every member is a superposition of a handful of responses computed once.
+        every member is a superposition of a handful of responses computed once. It is also
+        linear in the weights, ``y_d = y_free,d + s_d R w_d`` with ``R`` (T, N) the exact
+        position responses to the basis inputs (the design of the ``"positions"`` fit), so
+        ``weights=`` costs one (B, N) x (N, T) product per dimension.
         """
         self._check_fitted()
         n_dims = self.n_dims_
+        if weights is not None:
+            if limits is not None or return_taus:
+                raise ParameterError("rollout_batch: weights= is not combined with limits= / "
+                                     "return_taus (sampled rollouts are scored, not executed); "
+                                     "check the improved primitive's rollout with limits=")
+            return self._rollout_weights_batch(weights, goals, y0s, yd0s, taus, dt, duration)
         given = [np.asarray(a, dtype=float) for a in (goals, y0s, yd0s) if a is not None]
         if taus is not None:
             taus_arr = np.asarray(taus, dtype=float).ravel()
@@ -494,6 +520,35 @@ class DMP(SpringDamperPrimitive):
         return batch_within_limits(self, out, taus_arr, dt, limits, policy, lambda tt, k: (
             self.rollout_batch(goals, y0s, None if yd0s is None else yd0 / k[:, None], tt, dt,
                                duration)), return_taus)
+
+    def _rollout_weights_batch(self, weights, goals, y0s, yd0s, taus, dt, duration) -> np.ndarray:
+        """``rollout_batch(weights=(B, D, N))``: free responses plus ``s_d R w_d`` per dimension."""
+        w = np.asarray(weights, dtype=float)
+        n_dims = self.n_dims_
+        if w.ndim != 3 or w.shape[1:] != (n_dims, self.n_basis) or w.shape[0] < 1:
+            raise ParameterError(f"weights must have shape (B, {n_dims}, {self.n_basis}) "
+                                 f"(member, dimension, basis), got {w.shape}")
+        if not np.all(np.isfinite(w)):
+            raise ParameterError("weights contains non-finite values")
+        batch = w.shape[0]
+        if taus is None:
+            taus = np.full(batch, self.tau_)
+        if np.size(taus) != batch:
+            raise ParameterError(f"taus must have shape ({batch},) like weights' members, "
+                                 f"got {np.shape(taus)}")
+        free = self.rollout_batch(goals, y0s, yd0s, taus, dt, duration)   # learned weights
+        n = free.shape[1]
+        dt = self.dt_ if dt is None else as_positive(dt, "dt")
+        t = dt * np.arange(n)
+        responses = self._position_design(t, self.tau_, dt)[0]               # (T, N)
+        g = self.goal_ if goals is None else np.asarray(goals, dtype=float)
+        y0 = self.y0_ if y0s is None else np.asarray(y0s, dtype=float)
+        s = np.broadcast_to(self._scale(np.broadcast_to(y0, (batch, n_dims)),
+                                        np.broadcast_to(g, (batch, n_dims))), (batch, n_dims))
+        delta = (w - self.weights_.T[None]) * s[:, :, None]                  # (B, D, N)
+        for d in range(n_dims):                                              # loop over D
+            free[:, :, d] += delta[:, d, :] @ responses.T
+        return free
 
     def runner(self, y0: ArrayLike | None = None, goal: ArrayLike | None = None,
                dt: float | None = None, yd0: ArrayLike | None = None,
