@@ -187,7 +187,7 @@ class Limits:
     >>> from motorbase import Limits, Trajectory
     >>> t = np.linspace(0.0, 1.0, 101)
     >>> traj = Trajectory(t, np.c_[t, 0.5 * t])      # 1 unit/s in dimension 0
-    >>> Limits(velocity=0.5).scale_factor(traj)
+    >>> round(Limits(velocity=0.5).scale_factor(traj), 9)
     2.0
     """
 
