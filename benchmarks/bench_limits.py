@@ -156,7 +156,12 @@ def main(argv: list[str] | None = None) -> int:
         f"{3 if args.quick else 9}, over {info['n_queries']} queries)", "",
         "### DMP rollout, 7-D, 1000 samples (no cache can help: same call, same weights)", "",
         table(["variant", "median [ms]", "ratio to first row"], roll), "",
-        "`limits=None` must stay within 1.10x of the baseline (issue 11).", "",
+        "`limits=None` must stay within 1.10x of the baseline (issue 11); it runs the same "
+        "lines as the baseline (one `if limits is None` more), so a ratio below 1 is the "
+        "noise of the shared machine, not a speed-up. `within`: the check (velocity, "
+        "acceleration, finite-difference jerk, box on 1000 x 7 samples). `stretched`: the "
+        "check, a second rollout at a new tau -- cold, its kernels recomputed, as any "
+        "rollout at a new tau -- and its check.", "",
         f"### synthesize on the LASA cross-shape index (210 clips; joins of median "
         f"{info['samples_median']} samples)", "",
         table(["variant", "median per query [ms]", "median per-query ratio to limits=None"],
