@@ -183,3 +183,25 @@ def test_lasa_cross_shape_subset(lasa_index):
     assert res["answered_beyond_limits"] == 0
     assert res["max_speed_ratio"] <= DEFAULT_FACTOR + 1e-6   # x the demos' peak speed
     assert res["answered"] >= 36
+
+
+def test_cli_db_search_applies_the_index_limits(tmp_path):
+    from typer.testing import CliRunner
+
+    from motorbase import cli
+
+    with MotionStore(tmp_path / "m.db") as store:
+        store.add_clips(_issue_database())
+        build_index(store)
+    runner = CliRunner()
+
+    def search(*extra):
+        return runner.invoke(cli.app, ["db", "search", "--db", str(tmp_path / "m.db"),
+                                       "--start", "0,0", "-o", str(tmp_path / "new.csv"),
+                                       *extra])
+
+    ok = search("--goal", "3.5,0.56")
+    assert ok.exit_code == 0 and "limits: within" in ok.output
+    out = search("--goal", "3.5,5")
+    assert out.exit_code == 2 and "workspace" in out.output
+    assert search("--goal", "3.5,5", "--no-limits").exit_code == 0

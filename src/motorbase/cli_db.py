@@ -204,7 +204,7 @@ def _index_params(ix: Any) -> str:
     """``split=pca epsilon=0.01 ...``: the tree parameters and the state parameters of an index."""
     tree_keys = ("split", "epsilon", "min_frames", "max_depth", "mixed_spread", "regularization")
     values = {**{k: ix.tree.params[k] for k in tree_keys if ix.tree.params.get(k) is not None},
-              **{k: v for k, v in ix.params.items() if v is not None}}
+              **{k: v for k, v in ix.params.items() if v is not None and k != "limits"}}
     return " ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
                     for k, v in values.items()) + f" (created {ix.created})"
 
@@ -223,6 +223,8 @@ def db_search(
     dmp: Annotated[Optional[Path], typer.Option(help="also save the DMP (JSON)")] = None,
     report: Annotated[Optional[Path],
                       typer.Option(help="also save the synthesis report (JSON)")] = None,
+    no_limits: Annotated[bool, typer.Option(
+        "--no-limits", help="do not apply the limits the index derived from its clips")] = False,
 ) -> None:
     """Search a new movement from START to GOAL in the database, join it, encode it as a primitive."""
     from .core.serialization import write_json_atomic
@@ -234,7 +236,8 @@ def db_search(
         a, b = _vector(start, "start"), _vector(goal, "goal")
         with _open_store(db, readonly=True) as store:
             idx = SearchIndex.from_store(store, index)
-        traj, prim, rep = synthesize(idx, a, b, level, lam=lam, max_climb=max_climb)
+        traj, prim, rep = synthesize(idx, a, b, level, lam=lam, max_climb=max_climb,
+                                     limits=None if no_limits else "index")
         levels = ", ".join(str(v) for v in rep.levels_searched)
         console.print(f"new movement {_fmt_vector(a)} -> {_fmt_vector(b)}: "
                       f"{traj.n_steps} samples over {rep.duration_s:.3g} s", soft_wrap=True)
@@ -245,6 +248,11 @@ def db_search(
                       f"integral {rep.jerk_cost:.4g} units^2/s^5", soft_wrap=True)
         console.print(f"goal error: {rep.goal_error:.3g} (DMP rollout {rep.dmp_goal_error:.3g}) "
                       "units of the clips", soft_wrap=True)
+        if rep.limit_check is not None:
+            worst = max(rep.limit_check["ratios"].items(), key=lambda kv: kv[1],
+                        default=("-", 0.0))
+            console.print(f"limits: within the index's (largest ratio {worst[1]:.3g}, "
+                          f"{worst[0]}); time stretch {rep.time_scale:.3g}", soft_wrap=True)
         _write_movement(traj, output, prim, dmp)
         if report is not None:
             write_json_atomic(report, rep.to_dict())
