@@ -490,7 +490,7 @@ def batch_time_scaled(y: np.ndarray, taus: np.ndarray, step: Callable[[np.ndarra
             return y, taus * k
         if policy == "raise" or round_ == max_rounds or np.any(excess > 0):
             refuse_outside(limits, y, step(taus * k), "batch member", factors, excess)
-        k = np.where(bad, k * factors * (1.0 + 10.0 ** (round_ - 3)), k)
+        k = np.where(bad, k * factors * (1.0 + 10.0 ** (round_ - 4)), k)
         y = rerun(taus * k, k)
     return y, taus * k   # pragma: no cover - the loop returns or raises
 
@@ -537,9 +537,9 @@ def time_scaled(make: Callable[[float], Trajectory], limits: Limits | None,
     For generators that are only approximately self-similar under a time stretch (a DMP
     rolled out with ``tau' = k tau`` at a fixed ``dt``): ``k`` from the first check is applied,
     the result is checked again and ``k`` multiplied by the new factor times
-    ``1 + 10^(r - 3)`` in round r = 0, 1, ... (a growing overshoot, so a ratio that stays a
-    hair above 1 converges; 0.1 % in the first round, which saves the DMP a second
-    rollout) until the check passes (at most ``max_rounds`` rounds).
+    ``1 + 10^(r - 4)`` in round r = 0, 1, ... (a growing overshoot, so a ratio that stays a
+    hair above 1 converges; 0.01 % in the first round, enough for a DMP to pass after one
+    re-rollout) until the check passes (at most ``max_rounds`` rounds).
 
     ``view`` maps a generated trajectory to what is checked (e.g. :func:`pose_view`).
 
@@ -569,7 +569,7 @@ def time_scaled(make: Callable[[float], Trajectory], limits: Limits | None,
             return traj, k
         if policy == "raise" or not report.in_workspace:
             raise report.error(what)
-        k *= report.factor * (1.0 + 10.0 ** (round_ - 3))   # overshoot 1e-3, 1e-2, ...
+        k *= report.factor * (1.0 + 10.0 ** (round_ - 4))   # overshoot 1e-4, 1e-3, ...
         traj = make(k)
         report = check(traj)
     if report.ok:
