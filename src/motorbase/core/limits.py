@@ -45,6 +45,8 @@ __all__ = [
     "LimitCheck",
     "Limits",
     "check_limits_argument",
+    "combine_statistics",
+    "demonstration_statistics",
     "jerk_of",
     "pose_view",
     "refuse_outside",
@@ -388,17 +390,21 @@ class Limits:
         if not np.isfinite(margin) or margin < 0.0:
             raise ParameterError(f"margin must be >= 0 (a fraction of the box size), "
                                  f"got {margin!r}")
-        d = trajs[0].n_dims
-        for i, tr in enumerate(trajs):
-            if tr.n_dims != d:
-                raise ParameterError(f"trajectory {i} has {tr.n_dims} dimensions, the first {d}")
-        lo = np.min([tr.y.min(axis=0) for tr in trajs], axis=0)
-        hi = np.max([tr.y.max(axis=0) for tr in trajs], axis=0)
-        peaks = {
-            "velocity": np.max([np.abs(tr.yd).max(axis=0) for tr in trajs], axis=0),
-            "acceleration": np.max([np.abs(tr.ydd).max(axis=0) for tr in trajs], axis=0),
-            "jerk": np.max([np.abs(jerk_of(tr)).max(axis=0) for tr in trajs], axis=0),
-        }
+        return cls.from_statistics(demonstration_statistics(trajs), factor, margin, units)
+
+    @classmethod
+    def from_statistics(cls, stats: Mapping[str, Any], factor: float = DEFAULT_FACTOR,
+                        margin: float = DEFAULT_MARGIN, units: str = "") -> Limits:
+        """:meth:`from_demonstrations` from :func:`demonstration_statistics` (which combine
+        over groups of demonstrations by :func:`combine_statistics`, e.g. read in chunks)."""
+        if not np.isfinite(factor) or factor < 1.0:
+            raise ParameterError(f"factor must be >= 1 (a bound below the demos' peak would "
+                                 f"refuse the demos themselves), got {factor!r}")
+        if not np.isfinite(margin) or margin < 0.0:
+            raise ParameterError(f"margin must be >= 0 (a fraction of the box size), "
+                                 f"got {margin!r}")
+        lo, hi, speed = np.asarray(stats["lo"]), np.asarray(stats["hi"]), float(stats["speed"])
+        peaks = {k: np.asarray(stats[k]) for k in ("velocity", "acceleration", "jerk")}
         bounds = {}
         for kind, peak in peaks.items():
             top = float(peak.max())
@@ -406,7 +412,6 @@ class Limits:
                 bounds[kind] = None        # nothing moved: no statement about this derivative
                 continue
             bounds[kind] = tuple(float(v) for v in factor * np.maximum(peak, FLOOR_FRACTION * top))
-        speed = max(float(np.linalg.norm(tr.yd, axis=1).max()) for tr in trajs)
         size = hi - lo
         pad = margin * np.maximum(size, FLOOR_FRACTION * float(size.max()))
         return cls(velocity=bounds["velocity"], acceleration=bounds["acceleration"],
@@ -434,6 +439,40 @@ class Limits:
                                                    "upper", "speed")}, units=data.get("units", ""))
         except ParameterError as exc:
             raise SerializationError(f"Limits: invalid stored bounds ({exc})") from None
+
+
+def demonstration_statistics(trajs: Iterable[Trajectory]) -> dict[str, Any]:
+    """What :meth:`Limits.from_demonstrations` needs of a group of demonstrations: their
+    bounding box ``lo``, ``hi`` (D,), peak ``|yd|``, ``|ydd|``, ``|jerk|`` per dimension and
+    peak speed ``||yd||``."""
+    trajs = list(trajs)
+    if not trajs:
+        raise ParameterError("Limits.from_demonstrations needs at least one trajectory")
+    d = trajs[0].n_dims
+    for i, tr in enumerate(trajs):
+        if tr.n_dims != d:
+            raise ParameterError(f"trajectory {i} has {tr.n_dims} dimensions, the first {d}")
+    return {
+        "lo": np.min([tr.y.min(axis=0) for tr in trajs], axis=0),
+        "hi": np.max([tr.y.max(axis=0) for tr in trajs], axis=0),
+        "velocity": np.max([np.abs(tr.yd).max(axis=0) for tr in trajs], axis=0),
+        "acceleration": np.max([np.abs(tr.ydd).max(axis=0) for tr in trajs], axis=0),
+        "jerk": np.max([np.abs(jerk_of(tr)).max(axis=0) for tr in trajs], axis=0),
+        "speed": max(float(np.linalg.norm(tr.yd, axis=1).max()) for tr in trajs),
+    }
+
+
+def combine_statistics(parts: Iterable[Mapping[str, Any]]) -> dict[str, Any]:
+    """:func:`demonstration_statistics` of the union of the groups (exact: minima / maxima)."""
+    parts = list(parts)
+    if not parts:
+        raise ParameterError("combine_statistics needs at least one group")
+    out = {"lo": np.min([p["lo"] for p in parts], axis=0),
+           "hi": np.max([p["hi"] for p in parts], axis=0),
+           "speed": max(float(p["speed"]) for p in parts)}
+    for k in ("velocity", "acceleration", "jerk"):
+        out[k] = np.max([p[k] for p in parts], axis=0)
+    return out
 
 
 def _check_policy(policy: str) -> None:
