@@ -384,12 +384,7 @@ class Limits:
         trajs = list(trajs)
         if not trajs:
             raise ParameterError("Limits.from_demonstrations needs at least one trajectory")
-        if not np.isfinite(factor) or factor < 1.0:
-            raise ParameterError(f"factor must be >= 1 (a bound below the demos' peak would "
-                                 f"refuse the demos themselves), got {factor!r}")
-        if not np.isfinite(margin) or margin < 0.0:
-            raise ParameterError(f"margin must be >= 0 (a fraction of the box size), "
-                                 f"got {margin!r}")
+        # from_statistics checks factor and margin
         return cls.from_statistics(demonstration_statistics(trajs), factor, margin, units)
 
     @classmethod
