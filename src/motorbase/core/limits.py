@@ -189,7 +189,7 @@ class Limits:
     >>> from motorbase import Limits, Trajectory
     >>> t = np.linspace(0.0, 1.0, 101)
     >>> traj = Trajectory(t, np.c_[t, 0.5 * t])      # 1 unit/s in dimension 0
-    >>> Limits(velocity=0.5).scale_factor(traj)
+    >>> round(Limits(velocity=0.5).scale_factor(traj), 9)
     2.0
     """
 
@@ -384,12 +384,7 @@ class Limits:
         trajs = list(trajs)
         if not trajs:
             raise ParameterError("Limits.from_demonstrations needs at least one trajectory")
-        if not np.isfinite(factor) or factor < 1.0:
-            raise ParameterError(f"factor must be >= 1 (a bound below the demos' peak would "
-                                 f"refuse the demos themselves), got {factor!r}")
-        if not np.isfinite(margin) or margin < 0.0:
-            raise ParameterError(f"margin must be >= 0 (a fraction of the box size), "
-                                 f"got {margin!r}")
+        # from_statistics checks factor and margin
         return cls.from_statistics(demonstration_statistics(trajs), factor, margin, units)
 
     @classmethod
@@ -529,7 +524,7 @@ def batch_time_scaled(y: np.ndarray, taus: np.ndarray, step: Callable[[np.ndarra
             return y, taus * k
         if policy == "raise" or round_ == max_rounds or np.any(excess > 0):
             refuse_outside(limits, y, step(taus * k), "batch member", factors, excess)
-        k = np.where(bad, k * factors * (1.0 + 10.0 ** (round_ - 3)), k)
+        k = np.where(bad, k * factors * (1.0 + 10.0 ** (round_ - 4)), k)
         y = rerun(taus * k, k)
     return y, taus * k   # pragma: no cover - the loop returns or raises
 
@@ -576,9 +571,9 @@ def time_scaled(make: Callable[[float], Trajectory], limits: Limits | None,
     For generators that are only approximately self-similar under a time stretch (a DMP
     rolled out with ``tau' = k tau`` at a fixed ``dt``): ``k`` from the first check is applied,
     the result is checked again and ``k`` multiplied by the new factor times
-    ``1 + 10^(r - 3)`` in round r = 0, 1, ... (a growing overshoot, so a ratio that stays a
-    hair above 1 converges; 0.1 % in the first round, which saves the DMP a second
-    rollout) until the check passes (at most ``max_rounds`` rounds).
+    ``1 + 10^(r - 4)`` in round r = 0, 1, ... (a growing overshoot, so a ratio that stays a
+    hair above 1 converges; 0.01 % in the first round, enough for a DMP to pass after one
+    re-rollout) until the check passes (at most ``max_rounds`` rounds).
 
     ``view`` maps a generated trajectory to what is checked (e.g. :func:`pose_view`).
 
@@ -608,7 +603,7 @@ def time_scaled(make: Callable[[float], Trajectory], limits: Limits | None,
             return traj, k
         if policy == "raise" or not report.in_workspace:
             raise report.error(what)
-        k *= report.factor * (1.0 + 10.0 ** (round_ - 3))   # overshoot 1e-3, 1e-2, ...
+        k *= report.factor * (1.0 + 10.0 ** (round_ - 4))   # overshoot 1e-4, 1e-3, ...
         traj = make(k)
         report = check(traj)
     if report.ok:
