@@ -259,3 +259,40 @@ def test_helpers_refuse_what_is_not_a_deepmimic_clip():
             call()
     with pytest.raises(DatasetError, match="list of joint names"):
         deepmimic.joint_vector(deepmimic.load_clip("humanoid3d_walk"), "right_hip")
+
+
+def _pybullet_reader():
+    """pybullet's own DeepMimic reader, loaded from its file (its package __init__ needs gym)."""
+    import importlib.util
+    from pathlib import Path
+
+    import pybullet_data
+
+    path = (Path(pybullet_data.__file__).parent.parent / "pybullet_envs" / "deep_mimic" / "env"
+            / "motion_capture_data.py")
+    if not path.exists():
+        pytest.skip(f"pybullet's reader {path} is not installed")
+    spec = importlib.util.spec_from_file_location("_pybullet_motion_capture_data", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.MotionCaptureData
+
+
+@pytest.mark.parametrize("name", ["humanoid3d_walk", "humanoid3d_run", "walker/turn_left0",
+                                  "laikago_walk", "humanoid3d_dance_b"])
+def test_cycle_time_and_offset_agree_with_pybullets_reader(name):
+    reader = _pybullet_reader()()
+    reader.Load(str(deepmimic.motions_dir() / f"{name}.txt"))
+    clip = deepmimic.load_clip(name)
+    assert reader.NumFrames() == clip.n_steps
+    # pybullet: cycle time = first frame's duration x (N - 1) (uniform clips)
+    assert clip.duration == pytest.approx(reader.getCycleTime(), rel=1e-9)
+    if clip.meta["loop"]:
+        offset = np.array(reader.computeCycleOffset())
+        two = deepmimic.repeat_cycle(clip, 2, remove_drift=False)
+        up = "xyz".index(clip.meta["up_axis"])
+        horizontal = np.ones(3)
+        horizontal[up] = 0.0
+        n = clip.n_steps - 1
+        np.testing.assert_allclose(two.y[n + 3, :3] - two.y[3, :3], offset * horizontal,
+                                   atol=1e-12)
