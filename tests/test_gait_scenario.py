@@ -81,12 +81,16 @@ def test_transitions_answered_or_refused_within_limits(gait_small):
     m = gait_small[1].metrics
     assert m["database_clips"] == 15 and len(m["database_columns"]) == 15
     assert m["transitions_total"] == len(SMALL_CONFIG["database"]["transitions"]) == 5
-    assert m["transitions_answered"] + m["transitions_refused"] == m["transitions_total"]
-    assert m["transitions_unexplained"] == 0 and m["transitions_outside_limits"] == 0
-    assert m["transitions_answered"] >= 4
+    assert m["random_total"] == SMALL_CONFIG["database"]["random_queries"] == 10
+    for family in ("transitions", "random"):
+        assert m[f"{family}_answered"] + m[f"{family}_refused"] == m[f"{family}_total"]
+        assert m[f"{family}_unexplained"] == 0 and m[f"{family}_outside_limits"] == 0
+    assert m["queries_unexplained"] == 0 and m["queries_outside_limits"] == 0
+    assert m["transitions_answered"] >= 4 and m["random_answered"] >= 8
     limits = m["derived_limits"]
     vmax = np.array(list(m["demo_peak_speed"].values()))
     np.testing.assert_allclose(limits["velocity"], m["peak_speed_factor"] * vmax, rtol=1e-12)
+    assert m["peak_speed_ratio_max"] <= m["peak_speed_factor"] + 1e-9
     for name, row in m["transitions"].items():
         if row["answered"]:
             assert row["within_limits"] is True
@@ -105,7 +109,7 @@ def test_targets_and_files(gait_small):
     assert written.pop("targets") == [o.to_dict() for o in result.targets]
     assert written == to_jsonable(result.metrics)
     assert {o.target.metric for o in result.targets} >= {"peak_speed_ratio_max",
-                                                         "transitions_outside_limits"}
+                                                         "queries_outside_limits"}
     assert result.passed, [o.to_dict() for o in result.targets if not o.passed]
     assert set(result.figures) == {"periodic", "transient", "transitions"}
     for path in result.figures.values():

@@ -33,8 +33,9 @@ Real motion no one here recorded: the DeepMimic reference clips pybullet ships (
    ordered pair (a, b) of ``database.transitions`` (``"all"``: 210),
    :func:`~motorbase.database.synthesize` makes a new rest-to-rest movement from a's last frame
    to b's first frame within those limits (or refuses it); the primitive's rollout is
-   stretched to meet them too. Each query is answered or refused (the error type is
-   counted). The peak speed ratio of an answered one is ``max_d max_t |v_d(t)| / vmax_d``
+   stretched to meet them too. ``database.random_queries`` more (seeded) go from a random
+   frame of a random clip to a random frame of another (``random_*`` metrics). Each query is
+   answered or refused (the error type is counted). The peak speed ratio of an answered one is ``max_d max_t |v_d(t)| / vmax_d``
    with ``vmax_d`` the demonstrations' peak speed in dimension d (rad/s, m/s); it is
    computed here from the velocities, independently of the limit code.
 """
@@ -69,7 +70,7 @@ __all__ = [
 
 TITLE = "Gait: periodic / transient DMPs and new transitions on DeepMimic motion capture"
 HEADLINE = ["periodic_rms_deg_max", "transient_steady_rms_deg", "transitions_answered",
-            "transitions_refused", "peak_speed_ratio_max"]
+            "transitions_refused", "random_answered", "peak_speed_ratio_max"]
 
 LOWER_BODY = ["right_hip", "right_knee", "right_ankle", "left_hip", "left_knee", "left_ankle"]
 QUATERNION_JOINTS = ["root", "chest", "neck", "right_hip", "right_ankle", "right_shoulder",
@@ -85,7 +86,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
                   "joints": LOWER_BODY, "ramp_cycles": 1.0, "n_cycles": 5,
                   "n_phase_basis": 25, "n_rings": 5, "limit_factor": 1.5, "limit_margin": 0.1},
     "database": {"joints": LOWER_BODY, "dt": 1.0 / 30.0, "transitions": "all",
-                 "speed_factor": 1.5, "margin": 0.1},
+                 "speed_factor": 1.5, "margin": 0.1, "random_queries": 200, "seed": 0},
 }
 SMALL_CONFIG: dict[str, Any] = {
     "periodic": {"clips": ["humanoid3d_walk", "humanoid3d_run"],
@@ -95,7 +96,8 @@ SMALL_CONFIG: dict[str, Any] = {
                                  ["humanoid3d_run", "humanoid3d_walk"],
                                  ["humanoid3d_getup_facedown", "humanoid3d_walk"],
                                  ["humanoid3d_walk", "humanoid3d_dance_a"],
-                                 ["humanoid3d_crawl", "humanoid3d_getup_faceup"]]},
+                                 ["humanoid3d_crawl", "humanoid3d_getup_faceup"]],
+                 "random_queries": 10},
 }
 
 TARGETS = [
@@ -115,13 +117,14 @@ TARGETS = [
            "transient DMP follows the constructed start-up from rest to 2 deg RMS"),
     Target("transient_steady_rms_deg", "<=", 2.0, "issue 11 (bound set by this scenario)",
            "transient DMP settles onto the walk cycle to 2 deg RMS"),
-    Target("transitions_unexplained", "==", 0, "issue 11",
-           "every transition query is answered or refused with a motorbase error"),
-    Target("transitions_outside_limits", "==", 0, "issue 11",
-           "no answered transition (joined path or primitive rollout) breaks the derived limits"),
+    Target("queries_unexplained", "==", 0, "issue 11",
+           "every database query (clip-end transitions and random frame pairs) is answered or "
+           "refused with a motorbase error"),
+    Target("queries_outside_limits", "==", 0, "issue 11",
+           "no answered query (joined path or primitive rollout) breaks the derived limits"),
     Target("peak_speed_ratio_max", "<=", 1.5, "issue 11",
-           "no new transition is faster than the stated factor 1.5 x the demonstrations' peak "
-           "speed in any joint"),
+           "no new movement from the database is faster than the stated factor 1.5 x the "
+           "demonstrations' peak speed in any joint"),
 ]
 
 
