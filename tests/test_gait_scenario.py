@@ -146,3 +146,18 @@ def test_bad_transition_config(tmp_path):
         run_scenario("gait", tmp_path, config={"database": {"transitions": [["humanoid3d_walk",
                                                                             "moonwalk"]]}},
                      small=True)
+
+
+def test_laikago_walk_periodic_fit_and_limits():
+    from motorbase.scenarios import gait
+
+    cfg = gait.merge_config(gait.DEFAULT_CONFIG, None)["periodic"]
+    fit = gait._periodic_clip("laikago_walk", cfg)
+    assert fit["n_basis"] == 16 == fit["frames_per_cycle"] - 4          # still a compression
+    assert list(fit["joints"]) == ["root"] and len(fit["hinge_names"]) == 12
+    m = gait._periodic_metrics([fit], cfg)["periodic"]["laikago_walk"]
+    assert 0.01 < m["rms_deg"]["root"] < 1.0 and m["root_rms_m"] < 0.005
+    assert all(0.01 < v < 2.0 for v in m["hinge_rms_deg"].values())
+    for item in (fit["joints"]["root"], fit["hinge_exec"]):
+        # executed within the limits, or refused with the limit named (never silently outside)
+        assert (item["within_limits"] is True) or (item["refused"] in ("workspace",))

@@ -26,6 +26,8 @@ def plot_periodic(fits: list[dict[str, Any]], out_dir: Path) -> Path:
     for row, fit in enumerate(fits):
         short = fit["name"].replace("humanoid3d_", "").replace("walker/0walk_forward", "walker")
         shown = [j for j in ("right_hip", "right_ankle", "root") if j in fit["joints"]][:2]
+        for ax in axes[row, len(shown):2]:
+            ax.set_visible(False)
         for col, joint in enumerate(shown):
             ax = axes[row, col]
             item = fit["joints"][joint]
@@ -45,18 +47,19 @@ def plot_periodic(fits: list[dict[str, Any]], out_dir: Path) -> Path:
             ax.grid(alpha=0.3)
         ax = axes[row, 2]
         demo, out = fit["hinge_demo"], fit["hinge_rollout"]
-        ax.plot(demo.t, np.degrees(demo.y[:, 0]), ".", color=viz.PALETTE[0], ms=3)
-        ax.plot(out.t, np.degrees(out.y[:, 0]), "-", color=viz.PALETTE[0], lw=1.1,
-                label="right knee (deg)")
-        root = next(iter(fit["joints"].values()))
+        names = fit["hinge_names"]
+        h = next((i for i, n in enumerate(names) if "knee" in n or "lower" in n), 0)
+        ax.plot(demo.t, np.degrees(demo.y[:, h]), ".", color=viz.PALETTE[0], ms=3)
+        ax.plot(out.t, np.degrees(out.y[:, h]), "-", color=viz.PALETTE[0], lw=1.1)
+        root, up = next(iter(fit["joints"].values())), fit["up"]
         ax2 = ax.twinx()
-        ax2.plot(root["demo"].t, root["demo"].y[:, 1], ".", color=viz.PALETTE[1], ms=3)
-        ax2.plot(root["rollout"].t, root["rollout"].y[:, 1], "-", color=viz.PALETTE[1],
-                 lw=1.1, label="pelvis height (m)")
-        ax2.set_ylabel("pelvis height (m)", color=viz.PALETTE[1])
-        ax.set_ylabel("knee angle (deg)", color=viz.PALETTE[0])
+        ax2.plot(root["demo"].t, root["demo"].y[:, up], ".", color=viz.PALETTE[1], ms=3)
+        ax2.plot(root["rollout"].t, root["rollout"].y[:, up], "-", color=viz.PALETTE[1],
+                 lw=1.1)
+        ax2.set_ylabel("root height (m)", color=viz.PALETTE[1])
+        ax.set_ylabel(f"{names[h]} angle (deg)", color=viz.PALETTE[0])
         ax.set_xlabel("time (s)")
-        ax.set_title(f"{short}: knee and pelvis height, period {fit['period']:.3f} s",
+        ax.set_title(f"{short}: {names[h]} and root height, period {fit['period']:.3f} s",
                      fontsize="small")
         ax.grid(alpha=0.3)
     return viz.save_figure(fig, out_dir / "periodic.png")

@@ -53,6 +53,7 @@ from ..core.limits import Limits, pose_view
 from ..core.quaternion import quat_from_rotvec, rotation_angle
 from ..core.trajectory import Trajectory
 from ..datasets import deepmimic
+from ..errors import InfeasibleMovementError
 from ..primitives import PeriodicCartesianDMP, RhythmicDMP, TransientRhythmicDMP
 from ._base import ProgressCallback, ScenarioResult, Target, merge_config
 from ._gait_database import run_transitions, transition_metrics
@@ -78,7 +79,8 @@ QUATERNION_JOINTS = ["root", "chest", "neck", "right_hip", "right_ankle", "right
 HINGES = ["right_knee", "right_elbow", "left_knee", "left_elbow"]
 
 DEFAULT_CONFIG: dict[str, Any] = {
-    "periodic": {"clips": ["humanoid3d_walk", "humanoid3d_run", "walker/0walk_forward"],
+    "periodic": {"clips": ["humanoid3d_walk", "humanoid3d_run", "walker/0walk_forward",
+                           "laikago_walk"],
                  "joints": QUATERNION_JOINTS,
                  "hinges": HINGES, "n_cycles": 4, "n_basis": 20, "seam_frames": 2,
                  "limit_factor": 1.5, "limit_margin": 0.1},
@@ -86,7 +88,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
                   "joints": LOWER_BODY, "ramp_cycles": 1.0, "n_cycles": 5,
                   "n_phase_basis": 25, "n_rings": 5, "limit_factor": 1.5, "limit_margin": 0.1},
     "database": {"joints": LOWER_BODY, "dt": 1.0 / 30.0, "transitions": "all",
-                 "speed_factor": 1.5, "margin": 0.1, "random_queries": 200, "seed": 0},
+                 "speed_factor": 1.5, "margin": 0.1, "random_queries": 100, "seed": 0},
 }
 SMALL_CONFIG: dict[str, Any] = {
     "periodic": {"clips": ["humanoid3d_walk", "humanoid3d_run"],
@@ -161,30 +163,46 @@ def _executable(rollout: Any, demo: Trajectory, cfg: dict[str, Any], view: Any =
     see, :func:`~motorbase.core.limits.pose_view` for poses); the primitive stretches its
     period by ``k`` where it would break them. Returns ``k`` (``time_scale``), the kind of
     bound that set it (``worst_limit``: the largest ratio of the unstretched rollout,
-    ``None`` if within) and whether the stretched rollout passes :meth:`Limits.check`.
+    ``None`` if within) and whether the stretched rollout passes :meth:`Limits.check`; a
+    rollout refused with :class:`~motorbase.errors.InfeasibleMovementError` (a workspace
+    violation) gets ``refused`` = the limit and no ``time_scale``.
     """
     view = view or (lambda tr: tr)
     limits = Limits.from_demonstrations([view(demo)], factor=cfg["limit_factor"],
                                         margin=cfg["limit_margin"])
     first = limits.check(view(rollout(None)))
-    out = rollout(limits)
-    return {"time_scale": float(out.meta.get("time_scale", 1.0)),
-            "worst_limit": None if first.ok else first.worst(),
-            "within_limits": bool(limits.check(view(out)).ok)}
+    worst = None if first.ok else first.worst()
+    try:
+        out = rollout(limits)
+    except InfeasibleMovementError as exc:          # e.g. the box: no stretch repairs it
+        return {"time_scale": None, "worst_limit": worst, "within_limits": None,
+                "refused": exc.limit}
+    return {"time_scale": float(out.meta.get("time_scale", 1.0)), "worst_limit": worst,
+            "within_limits": bool(limits.check(view(out)).ok), "refused": None}
 
 
 def _periodic_clip(name: str, cfg: dict[str, Any]) -> dict[str, Any]:
-    """Fit one PeriodicCartesianDMP per joint and one RhythmicDMP for the hinges."""
+    """Fit one PeriodicCartesianDMP per joint and one RhythmicDMP for the hinges.
+
+    Humanoid clips: the joints and hinges of ``cfg``; laikago: the root and its 12 hinges.
+    Kernels: ``min(n_basis, frames per cycle - 4)``, so the fit compresses every clip.
+    """
     clip = deepmimic.load_clip(name)
     demo = deepmimic.repeat_cycle(clip, cfg["n_cycles"])
     period = demo.meta["period_s"]
+    frames = clip.n_steps - 1
+    n_basis = min(cfg["n_basis"], frames - 4)
+    if clip.meta["skeleton"] == "laikago":
+        joint_names = ["root"]
+        hinges = [j for j, (_, _, kind) in clip.meta["joints"].items() if kind == "hinge"]
+    else:
+        joint_names, hinges = list(cfg["joints"]), list(cfg["hinges"])
     root = deepmimic.joint_values(demo, "root_position")
     joints: dict[str, Any] = {}
     start = time.perf_counter()
-    for joint in cfg["joints"]:
+    for joint in joint_names:
         pose = Trajectory(demo.t, np.column_stack([root, deepmimic.joint_values(demo, joint)]))
-        dmp = PeriodicCartesianDMP("rhythmic", {"n_basis": cfg["n_basis"]}).fit(pose,
-                                                                                period=period)
+        dmp = PeriodicCartesianDMP("rhythmic", {"n_basis": n_basis}).fit(pose, period=period)
         out = dmp.rollout(duration=demo.duration, dt=demo.dt)
         executable = _executable(lambda lim, d=dmp: d.rollout(duration=demo.duration,
                                                                 dt=demo.dt, limits=lim),
@@ -194,21 +212,21 @@ def _periodic_clip(name: str, cfg: dict[str, Any]) -> dict[str, Any]:
         metres = np.linalg.norm(out.y[:n, :3] - root[:n], axis=1)
         joints[joint] = {"deg": deg, "m": metres, "rollout": out, "demo": pose, **executable}
     hinge_demo = Trajectory(demo.t, np.column_stack([deepmimic.joint_values(demo, h)
-                                                     for h in cfg["hinges"]]))
-    hinge_dmp = RhythmicDMP(n_basis=cfg["n_basis"]).fit(hinge_demo, period=period)
+                                                     for h in hinges]))
+    hinge_dmp = RhythmicDMP(n_basis=n_basis).fit(hinge_demo, period=period)
     hinge_out = hinge_dmp.rollout(duration=demo.duration, dt=demo.dt)
     hinge_exec = _executable(lambda lim: hinge_dmp.rollout(duration=demo.duration, dt=demo.dt,
                                                            limits=lim), hinge_demo, cfg)
     n = min(hinge_out.n_steps, demo.n_steps)
     hinge_deg = np.degrees(np.abs(hinge_out.y[:n] - hinge_demo.y[:n]))
     fit_s = time.perf_counter() - start
-    frames = clip.n_steps - 1
     phase = np.arange(demo.n_steps) % frames
     off_seam = np.minimum(phase, frames - phase) > cfg["seam_frames"]
     closure = {j: float(np.degrees(rotation_angle(deepmimic.joint_values(clip, j)[0],
                                                   deepmimic.joint_values(clip, j)[-1])))
-               for j in cfg["joints"]}
+               for j in joint_names}
     return {"name": name, "period": period, "joints": joints, "hinges": hinge_deg,
+            "hinge_names": hinges, "n_basis": n_basis, "up": "xyz".index(clip.meta["up_axis"]),
             "hinge_rollout": hinge_out, "hinge_demo": hinge_demo, "fit_s": fit_s,
             "hinge_exec": hinge_exec,
             "closure_deg": closure, "frames_per_cycle": frames, "off_seam": off_seam,
@@ -226,25 +244,31 @@ def _periodic_metrics(fits: list[dict[str, Any]], cfg: dict[str, Any]) -> dict[s
             "max_deg": {j: float(v["deg"].max()) for j, v in f["joints"].items()},
             "off_seam_rms_deg": {j: _rms(v["deg"][f["off_seam"][:v["deg"].size]])
                                  for j, v in f["joints"].items()},
-            "hinge_rms_deg": dict(zip(cfg["hinges"], np.sqrt(np.mean(f["hinges"] ** 2, 0)).tolist())),
+            "hinge_rms_deg": dict(zip(f["hinge_names"],
+                                      np.sqrt(np.mean(f["hinges"] ** 2, axis=0)).tolist())),
+            "n_basis": f["n_basis"],
             "root_rms_m": max(_rms(v["m"]) for v in f["joints"].values()),
             "time_scale": {**{j: v["time_scale"] for j, v in f["joints"].items()},
                            "hinges": f["hinge_exec"]["time_scale"]},
             "worst_limit": {**{j: v["worst_limit"] for j, v in f["joints"].items()},
                             "hinges": f["hinge_exec"]["worst_limit"]},
             "loop_closure_deg": f["closure_deg"], "fit_time_s": f["fit_s"]}
-    rms = [v for c in per_clip.values() for v in (*c["rms_deg"].values(), *c["hinge_rms_deg"].values())]
+    rms = [v for c in per_clip.values()
+           for v in (*c["rms_deg"].values(), *c["hinge_rms_deg"].values())]
     off = [v for c in per_clip.values() for v in c["off_seam_rms_deg"].values()]
+    executed = [v for f in fits for v in (*f["joints"].values(), f["hinge_exec"])]
+    stretches = [float(v["time_scale"]) for v in executed if v["time_scale"] is not None]
     return {"periodic": per_clip, "periodic_rms_deg_max": float(max(rms)),
             "periodic_off_seam_rms_deg_max": float(max(off)),
             "periodic_rms_deg_mean": float(np.mean(rms)),
             "periodic_max_deg": float(max(max(c["max_deg"].values()) for c in per_clip.values())),
             "periodic_root_rms_m_max": float(max(c["root_rms_m"] for c in per_clip.values())),
-            "periodic_time_scale_max": float(max(max(c["time_scale"].values())
-                                                 for c in per_clip.values())),
-            "periodic_outside_limits": sum(not v["within_limits"] for f in fits
-                                           for v in (*f["joints"].values(), f["hinge_exec"])),
-            "periodic_n_basis": cfg["n_basis"]}
+            "periodic_time_scale_max": max(stretches) if stretches else None,
+            "periodic_outside_limits": sum(v["within_limits"] is False for v in executed),
+            "periodic_refused": {f"{f['name']}:{j}": v["refused"] for f in fits
+                                 for j, v in (*f["joints"].items(), ("hinges", f["hinge_exec"]))
+                                 if v["refused"]},
+            "periodic_n_basis_max": cfg["n_basis"]}
 
 
 # -------------------------------------------------------------------------- transient
@@ -312,6 +336,7 @@ def _transient(cfg: dict[str, Any]) -> dict[str, Any]:
                 "transient_time_scale": executable["time_scale"],
                 "transient_worst_limit": executable["worst_limit"],
                 "transient_within_limits": executable["within_limits"],
+                "transient_refused": executable["refused"],
                 "transient_rms_deg_by_joint": {j: _rms(e) for j, e in errors.items()
                                                if j != "root_height"}}}
 
