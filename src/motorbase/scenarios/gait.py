@@ -104,8 +104,9 @@ SMALL_CONFIG: dict[str, Any] = {
 
 TARGETS = [
     Target("periodic_rms_deg_max", "<=", 3.0, "issue 11 (bound set by this scenario)",
-           "periodic Cartesian DMPs (20 kernels for 24-38 frames per cycle) reproduce every "
-           "walk / run joint to 3 deg RMS, the clips' loop seams (up to 19 deg) included"),
+           "periodic Cartesian / rhythmic DMPs (min(20, frames - 4) kernels per cycle) "
+           "reproduce every walk / run / trot joint to 3 deg RMS, the clips' loop seams (up to "
+           "29 deg) included"),
     Target("periodic_off_seam_rms_deg_max", "<=", 2.0, "issue 11 (bound set by this scenario)",
            "the same away from the loop seam (2 frames either side)"),
     Target("periodic_root_rms_m_max", "<=", 0.005, "issue 11 (bound set by this scenario)",
