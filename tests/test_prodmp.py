@@ -3,6 +3,8 @@ replanning continuous in position and velocity, via-points, sampling statistics,
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from motorbase import DMP, ProDMP, Trajectory, load_primitive
@@ -131,3 +133,20 @@ def test_bad_input():
         pd.replan(0.5, [0, 0, 0], [0, 0])
     with pytest.raises(ParameterError):
         ProDMP(hold="zoh")
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.floats(0.0, 0.95), st.floats(-1.0, 1.0), st.floats(-3.0, 3.0))
+def test_replanning_from_any_state_starts_there(fraction, dy, dyd):
+    pd = _FITTED
+    t = fraction * pd.tau_
+    y, yd = pd.y0_ + dy, np.full(2, dyd)
+    new = pd.replan(t, y, yd)
+    roll = new.rollout()
+    assert abs(roll.t[0] - t) < 1e-12
+    assert np.abs(roll.y[0] - y).max() < 1e-12 and np.abs(roll.yd[0] - yd).max() < 1e-10
+    ys, yds = new.sample(5, seed=0, velocities=True)
+    assert np.abs(ys[:, 0] - y).max() < 1e-12 and np.abs(yds[:, 0] - yd).max() < 1e-10
+
+
+_FITTED = ProDMP(n_basis=12).fit(_demos())
