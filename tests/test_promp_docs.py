@@ -11,7 +11,7 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "promp.md"
 
 
 def test_promp_doc_blocks_run():
-    blocks = re.findall(r"```python\n(.*?)```", DOC.read_text(), re.S)
+    blocks = re.findall(r"```python\n(.*?)```", DOC.read_text(), re.DOTALL)
     assert blocks
     namespace: dict = {}
     exec(compile("\n".join(blocks), str(DOC), "exec"), namespace)

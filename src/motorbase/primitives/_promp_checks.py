@@ -12,8 +12,14 @@ from ..core.limits import CHECK_RTOL, check_limits_argument, refuse_outside
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
 
-__all__ = ["check_demos", "check_phase_times", "check_prior", "obs_array", "copy_with",
-           "stretched_samples"]
+__all__ = [
+    "check_demos",
+    "check_phase_times",
+    "check_prior",
+    "copy_with",
+    "obs_array",
+    "stretched_samples",
+]
 
 _TIME_TOL = 1e-9
 

@@ -34,11 +34,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core.basis import WIDTH_RULES
+from ..core.limits import Limits
 from ..core.lti import HOLDS
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError
-from ..core.limits import Limits
 from ._base import Primitive, as_positive, as_vector, within_limits
 from ._gaussian import condition_on_observations, fit_weight_gaussian, sample_gaussian
 from ._promp_checks import check_demos, check_phase_times, check_prior, copy_with, stretched_samples

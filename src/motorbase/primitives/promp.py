@@ -30,10 +30,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core.basis import WIDTH_RULES, GaussianBasis, widths_from_centers
+from ..core.limits import Limits
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
-from ..core.limits import Limits
 from ._base import Primitive, as_positive, within_limits
 from ._fitting import ridge_factor, solve_factored
 from ._gaussian import (
@@ -42,8 +42,14 @@ from ._gaussian import (
     gaussian_log_likelihood,
     sample_gaussian,
 )
-from ._promp_checks import (check_demos, check_phase_times, check_prior, copy_with, obs_array,
-                            stretched_samples)
+from ._promp_checks import (
+    check_demos,
+    check_phase_times,
+    check_prior,
+    copy_with,
+    obs_array,
+    stretched_samples,
+)
 
 __all__ = ["ProMP"]
 
