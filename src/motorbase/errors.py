@@ -16,6 +16,7 @@ __all__ = [
     "MissingExtraError",
     "DatasetError",
     "InfeasibleMovementError",
+    "ServiceError",
 ]
 
 
@@ -79,3 +80,5 @@ class InfeasibleMovementError(MotorbaseError, ValueError):
         self.dim = dim
         self.time_s = time_s
         self.factor = factor
+class ServiceError(MotorbaseError, RuntimeError):
+    """An external service (e.g. a local PostgreSQL server) could not be started or reached."""
