@@ -188,7 +188,8 @@ def test_demo_runs_every_scenario_and_keeps_going_after_a_failure(tmp_path, monk
     out = tmp_path / "out"
     res = invoke("demo", "--small", "--out", out)
     assert res.exit_code == 2
-    assert json.loads((out / "fine" / "metrics.json").read_text()) == {"value_m": 2.0}
+    assert json.loads((out / "fine" / "metrics.json").read_text()) == {"value_m": 2.0,
+                                                                       "targets": []}
     report = (out / "report.html").read_text()
     assert "the data went missing" in report and "value_m" in report
     assert "report:" in res.stdout and "1 scenario(s) failed" in res.stderr

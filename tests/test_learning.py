@@ -330,3 +330,16 @@ def test_learning_tau_and_a_modified_dmp_through_single_rollouts():
     np.testing.assert_array_equal(ys[1], view.with_params(thetas[1]).rollout().y)
     values, errors = evaluate_costs(VIA, t, ys)
     assert errors == [None] * 3 and values.shape == (3,)
+
+
+@settings(max_examples=40, deadline=None)
+@given(costs=st.lists(st.floats(-1e6, 1e6), min_size=2, max_size=30),
+       h=st.floats(0.1, 50.0))
+def test_pibb_weights_property(costs, h):
+    costs = np.array(costs)
+    w = pibb_weights(costs, h)
+    assert np.all(w > 0) and abs(w.sum() - 1.0) < 1e-12
+    order = np.argsort(costs, kind="stable")
+    assert np.all(np.diff(w[order]) <= 1e-15)                 # lower cost, larger weight
+    if np.ptp(costs) > 0:
+        assert w[np.argmin(costs)] / w[np.argmax(costs)] == pytest.approx(np.exp(h), rel=1e-9)

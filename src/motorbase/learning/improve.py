@@ -257,7 +257,9 @@ def improve(primitive: Any, cost: Callable, method: str | Updater = "pibb", n_up
         Where costs are evaluated (:func:`motorbase.learning.executors.map_ordered`); the
         result is the same as serially.
     goal, tau, lower, upper :
-        Parameter vector contents and bounds (:class:`PolicyParameters`).
+        Parameter vector contents and bounds (:class:`PolicyParameters`). Samples outside
+        the bounds are evaluated, and averaged, at their clipped values (CMA-ES keeps its
+        own unclipped samples for its update).
     dt, duration : float, optional
         Rollout step and length (s); default the primitive's.
     updater_options : dict, optional
