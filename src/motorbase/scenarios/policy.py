@@ -8,8 +8,8 @@ Each task starts from a DMP fitted to a demonstration and improves its weights w
   (3, 3) at any time with radius 0.1, rollouts of 1.5 tau at 10 ms;
 * ``obstacle`` -- a 3-D reach through a sphere: penetration depth + path length;
 * ``synthesized`` -- a movement the motion database synthesized (the discovery scenario's
-  demonstrations, an undemonstrated start-goal pair, encoded as a DMP) that must keep its
-  shape and pass a new via-point;
+  demonstrations, an undemonstrated start-goal pair, encoded as a 20-kernel DMP) that must
+  keep its shape and pass a new via-point 8 cm beside it;
 * ``ball_in_cup`` -- MuJoCo (``sim`` extra; skipped without it): a cup on a planar
   two-slide mechanism, the ball on a 0.3 m string, starting from a swing that misses.
 
@@ -107,7 +107,10 @@ def _synthesized_task() -> dict[str, Any]:
     index = SearchIndex.build(demos)
     new_pair = next((r, g) for r in range(len(starts)) for g in range(len(goals))
                     if (r, g) not in set(pairs))
-    _, dmp, _ = synthesize(index, starts[new_pair[0]], goals[new_pair[1]], primitive="dmp")
+    # 20 kernels and no goal-start scaling: a compact policy whose weights move both
+    # coordinates alike (g - y0 = (0.9, 0.05) m would scale the y forcing 18x down)
+    _, dmp, _ = synthesize(index, starts[new_pair[0]], goals[new_pair[1]], primitive="dmp",
+                           dmp=DMP(n_basis=20, scaling="none"))
     ref = dmp.rollout()
     mid = ref.n_steps // 2
     via = ref.y[mid] + np.array([0.0, 0.08])          # 8 cm beside the synthesized path
@@ -220,25 +223,30 @@ def _plot(results: dict[str, Any], tasks: dict[str, Any], out_dir: Path) -> dict
             ax.set_ylabel("z (m)")
             ax.set_title("ball in cup: cup (solid), ball (dashed)")
             continue
+        cost = task["cost"]
+        if isinstance(cost, ObstacleTask):          # 3-D: clearance over time, not a projection
+            sphere = cost.obstacles[0]
+            tt = task["dmp"].rollout(**task["rollout"]).t
+            for y, label, color in ((before, "before", "0.6"),
+                                    (after, f"after ({method})", viz.PALETTE[0])):
+                gap = np.linalg.norm(y - np.asarray(sphere.center), axis=1) - sphere.radius
+                ax.plot(tt, gap, color=color, label=label)
+            ax.axhline(0.0, color="tab:red", lw=0.8, label="sphere surface")
+            ax.set_xlabel("t (s)")
+            ax.set_ylabel("clearance (m)")
+            ax.set_title("obstacle (3-D): distance to the sphere")
+            ax.legend(fontsize="small")
+            continue
         viz.plot_path_2d(ax, before, label="before", color="0.6", dims=dims)
         viz.plot_path_2d(ax, after, label=f"after ({method})", color=viz.PALETTE[0], dims=dims)
-        cost = task["cost"]
         if isinstance(cost, ViaPointTask):
             viz.mark_point(ax, cost.viapoint, label="via-point", color="k")
         elif isinstance(cost, ShapeViaPointTask):
             viz.mark_point(ax, cost.via.viapoint, label="new via-point", color="k")
-        else:
-            sphere = cost.obstacles[0]
-            ax.add_patch(_circle(sphere.center[:2], sphere.radius))
         ax.set_title(name)
         ax.legend(fontsize="small")
     figures["before_after"] = viz.save_figure(fig, out_dir / "before_after.png")
     return figures
-
-
-def _circle(center, radius):
-    from matplotlib.patches import Circle
-    return Circle(center, radius, color="tab:red", alpha=0.3)
 
 
 def run(config: dict[str, Any] | None, out_dir: Path,
