@@ -108,6 +108,9 @@ def test_parameter_view_round_trip_and_layout(index):
     np.testing.assert_array_equal(view.get_params(), theta)         # original untouched
     np.testing.assert_array_equal(prim.rollout().y, before)
     assert not np.allclose(copy.rollout().y, before)                 # the weights act
+    fresh = type(prim).from_dict(prim.to_dict())                     # no caches carried over
+    PolicyParameters(fresh).set_params(new)
+    np.testing.assert_allclose(copy.rollout().y, fresh.rollout().y, rtol=0, atol=1e-12)
 
 
 def test_parameter_view_goal_tau_bounds_and_errors():
@@ -328,6 +331,10 @@ def test_learning_tau_and_a_modified_dmp_through_single_rollouts():
     thetas = view.get_params() + np.random.default_rng(0).normal(scale=0.5, size=(3, view.size))
     t, ys = rollout_samples(view, thetas)
     np.testing.assert_array_equal(ys[1], view.with_params(thetas[1]).rollout().y)
+    fresh = ModifiedDMP.from_dict(mod.to_dict())          # no caches carried over
+    fresh.weights_ = np.ascontiguousarray(thetas[1].reshape(2, 10).T)
+    np.testing.assert_allclose(ys[1], fresh.rollout().y, rtol=0, atol=1e-12)
+    assert not np.allclose(ys[1], mod.rollout().y)
     values, errors = evaluate_costs(VIA, t, ys)
     assert errors == [None] * 3 and values.shape == (3,)
 
