@@ -8,7 +8,7 @@ Per degree of freedom, with position ``y``, scaled velocity ``z = tau dy/dt`` an
     tau dx/dt = -alpha_x x,                     x(0) = 1
     f(x)      = s * x * sum_i phi_i(x) w_i,     phi_i = psi_i / sum_j psi_j
 
-The scale ``s`` is chosen by ``scaling``:
+The scale ``s`` is chosen by ``scaling`` (default ``"pastor"``):
 
 ``"goal-start"``  ``s = g - y0`` (Ijspeert et al. 2013, eq. 2.3): spatial scaling with the goal.
 ``"amplitude"``   ``s = A``, the demonstration's range ``max(y) - min(y)`` (Schaal's ``dcp.m``):
@@ -17,7 +17,15 @@ The scale ``s`` is chosen by ``scaling``:
 ``"pastor"``      Pastor et al. 2009 / Hoffmann et al. 2009 (ICRA), with ``K = alpha_z beta_z``,
                   ``D = alpha_z``: ``tau dz/dt = K (g - y) - D z - K (g - y0) x + K x sum phi_i w_i``.
                   The ``(g - y0)`` factor moves out of the forcing term, so the system stays
-                  well behaved when the goal moves or equals the start.
+                  well behaved when the goal moves or equals the start. The default: a new goal
+                  ``g'`` adds the response of the spring-damper to the input
+                  ``K (g' - g)(1 - x)``, which starts at zero and only shifts the shape, so the
+                  path stays near the demonstration's shape (on LASA held-out demonstrations:
+                  5.5 mm mean RMSE against 21 mm for ``"goal-start"``). The price: at
+                  ``t = tau`` that response still lags the goal shift by a few per cent of
+                  ``|g' - g|`` (it converges after ``tau``); use ``"goal-start"`` where the
+                  path must reach a new goal exactly at ``t = tau`` and ``g - y0`` is large in
+                  every dimension.
 
 Because the transformation system is linear in ``(y, z)`` and the phase has a closed form,
 the input is known in advance and the rollout is computed by the exact discretisation of
@@ -41,12 +49,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core.basis import WIDTH_RULES, GaussianBasis, widths_from_centers
+from ..core.limits import Limits
 from ..core.lti import HOLDS
 from ..core.phase import ExponentialPhase
 from ..core.serialization import array_from_json
 from ..core.trajectory import Trajectory
 from ..errors import ParameterError, TrajectoryError
-from ._base import SpringDamperPrimitive, as_positive
+from ._base import (SpringDamperPrimitive, as_positive, batch_within_limits, planned_stretch,
+                    within_limits)
 from ._fitting import cached_design, clear_caches, position_design, ridge_factor, solve_factored
 
 __all__ = ["DMP", "DMPRunner", "SCALINGS", "FIT_METHODS", "PRESETS", "clear_caches"]
@@ -79,8 +89,10 @@ class DMP(SpringDamperPrimitive):
         Phase value at ``t = tau``; sets ``alpha_x = -ln(x_end)`` (tau is the duration).
     width_rule : {"reference", "jsi", "overlap"}
         Kernel width rule (:mod:`motorbase.core.basis`).
-    scaling : {"goal-start", "amplitude", "none", "pastor"}
-        Forcing-term scaling (module docstring).
+    scaling : {"pastor", "goal-start", "amplitude", "none"}, default "pastor"
+        Forcing-term scaling (module docstring). ``"goal-start"`` was the default in 0.1.0;
+        with a new goal it rescales the forcing term by ``(g' - y0)/(g - y0)`` per dimension,
+        which swings far off the shape when ``g - y0`` is small in some dimension.
     fit_method : {"positions", "forcing-ls", "forcing-lwr"}
         How ``fit`` learns the weights (module docstring).
     ridge : float, default 1e-10
@@ -111,7 +123,7 @@ class DMP(SpringDamperPrimitive):
     """
 
     def __init__(self, n_basis: int = 30, alpha_z: float = 25.0, beta_z: float | None = None,
-                 x_end: float = 0.01, width_rule: str = "reference", scaling: str = "goal-start",
+                 x_end: float = 0.01, width_rule: str = "reference", scaling: str = "pastor",
                  fit_method: str = "positions", ridge: float = 1e-10, hold: str = "cubic") -> None:
         if isinstance(n_basis, bool) or not isinstance(n_basis, (int, np.integer)) or n_basis < 2:
             raise ParameterError(f"n_basis must be an integer >= 2, got {n_basis!r}")
@@ -333,7 +345,8 @@ class DMP(SpringDamperPrimitive):
 
     def rollout(self, y0: ArrayLike | None = None, yd0: ArrayLike | None = None,
                 goal: ArrayLike | None = None, tau: float | None = None, dt: float | None = None,
-                duration: float | None = None, coupling: Any = None) -> Trajectory:
+                duration: float | None = None, coupling: Any = None,
+                limits: Limits | None = None, policy: str = "scale") -> Trajectory:
         """Execute the primitive; return the trajectory sampled every ``dt`` from t = 0.
 
         Parameters
@@ -352,6 +365,16 @@ class DMP(SpringDamperPrimitive):
         coupling : None, (c_v, c_a) or CouplingTerm, optional
             Coupling (see :mod:`motorbase.core.coupling`). Without coupling the rollout is
             one vectorised recurrence; with it, it runs the :meth:`runner` loop.
+        limits : Limits, optional
+            Bounds the rollout must respect (:class:`~motorbase.Limits`); ``None`` (default):
+            no check, the plain rollout. A rollout that breaks a derivative bound is rolled
+            out again with ``tau' = k tau`` (start velocity ``yd0 / k``, duration ``k
+            duration``), ``k = max(1, r_v, sqrt(r_a), cbrt(r_j))``, and re-checked (the
+            discrete rollout at a fixed ``dt`` is self-similar only to rounding of the
+            sampling); ``meta["time_scale"] = k``. Workspace violations raise
+            :class:`~motorbase.errors.InfeasibleMovementError` (never clipped).
+        policy : {"scale", "raise"}
+            ``"raise"``: refuse instead of stretching time.
 
         Returns
         -------
@@ -362,13 +385,18 @@ class DMP(SpringDamperPrimitive):
         n = self._n_steps(tau, dt, duration)
         t = dt * np.arange(n)
         if coupling is not None:
-            return self._rollout_coupled(y0, yd0, goal, tau, dt, n, coupling)
-        disc = self.discretization(tau, dt)
-        u, du, _ = self._input(t, tau, y0, goal, self.weights_)
-        x = disc.simulate(np.stack([y0, tau * yd0]), disc.input_terms(u, du))
-        y, z = x[:, 0], x[:, 1]
-        ydd = (self.alpha_z * (-self.beta * y - z) + u) / tau**2
-        return Trajectory(t, y, z / tau, ydd, {"primitive": "DMP"})
+            traj = self._rollout_coupled(y0, yd0, goal, tau, dt, n, coupling)
+        else:
+            disc = self.discretization(tau, dt)
+            u, du, _ = self._input(t, tau, y0, goal, self.weights_)
+            x = disc.simulate(np.stack([y0, tau * yd0]), disc.input_terms(u, du))
+            y, z = x[:, 0], x[:, 1]
+            ydd = (self.alpha_z * (-self.beta * y - z) + u) / tau**2
+            traj = Trajectory(t, y, z / tau, ydd, {"primitive": "DMP"})
+        if limits is None:
+            return traj
+        return within_limits(self, traj, limits, policy, lambda k: self.rollout(
+            y0, yd0 / k, goal, k * tau, dt, None if duration is None else k * duration, coupling))
 
     def _rollout_coupled(self, y0, yd0, goal, tau, dt, n, coupling) -> Trajectory:
         runner = self.runner(y0, goal, dt, yd0=yd0, tau=tau)
@@ -382,6 +410,8 @@ class DMP(SpringDamperPrimitive):
     def rollout_batch(self, goals: ArrayLike | None = None, y0s: ArrayLike | None = None,
                       yd0s: ArrayLike | None = None, taus: ArrayLike | None = None,
                       dt: float | None = None, duration: float | None = None,
+                      limits: Limits | None = None, policy: str = "scale",
+                      return_taus: bool = False,
                       weights: ArrayLike | None = None) -> np.ndarray:
         """Roll out a batch of goals / starts / time scalings at once (no Python loop).
 
@@ -397,15 +427,25 @@ class DMP(SpringDamperPrimitive):
             ``t = k dt tau_b / tau_`` so every member has the same number of samples.
         duration : float, optional
             Duration for ``tau = tau_`` (s); scaled like ``dt``.
+        limits : Limits, optional
+            Per member: a member that breaks a derivative bound (finite differences of its
+            positions, :meth:`~motorbase.Limits.check_batch`) is rolled out again with
+            ``tau_b -> k_b tau_b`` (its start velocity ``/ k_b``), so it keeps T samples at
+            the step ``dt tau_b k_b / tau_``; a workspace violation raises.
+        policy : {"scale", "raise"}
+        return_taus : bool
+            Also return the taus used, shape (B,) (with ``limits`` they may have grown).
         weights : array-like, shape (B, D, N), optional
             Per-member forcing weights (member b, dimension d: ``weights[b, d]`` replaces
             ``weights_[:, d]``), e.g. the samples of a policy search
             (:mod:`motorbase.learning`); default: the learned ``weights_`` for every member.
+            Not combined with ``limits`` (samples are scored, not executed; check the
+            improved primitive's rollout with ``limits``).
 
         Returns
         -------
         ndarray, shape (B, T, D)
-            Positions.
+            Positions (and the taus, with ``return_taus``).
 
         Notes
         -----
@@ -418,6 +458,10 @@ class DMP(SpringDamperPrimitive):
         self._check_fitted()
         n_dims = self.n_dims_
         if weights is not None:
+            if limits is not None or return_taus:
+                raise ParameterError("rollout_batch: weights= is not combined with limits= / "
+                                     "return_taus (sampled rollouts are scored, not executed); "
+                                     "check the improved primitive's rollout with limits=")
             return self._rollout_weights_batch(weights, goals, y0s, yd0s, taus, dt, duration)
         given = [np.asarray(a, dtype=float) for a in (goals, y0s, yd0s) if a is not None]
         if taus is not None:
@@ -471,7 +515,11 @@ class DMP(SpringDamperPrimitive):
         for d in range(n_dims):                                     # loop over D, not over B
             responses = np.stack([powers[:, 0], powers[:, 1], r_const, r_forcing[:, d], r_x])
             out[:, :, d] = coef[:, d, :] @ responses
-        return out
+        if limits is None and not return_taus:
+            return out
+        return batch_within_limits(self, out, taus_arr, dt, limits, policy, lambda tt, k: (
+            self.rollout_batch(goals, y0s, None if yd0s is None else yd0 / k[:, None], tt, dt,
+                               duration)), return_taus)
 
     def _rollout_weights_batch(self, weights, goals, y0s, yd0s, taus, dt, duration) -> np.ndarray:
         """``rollout_batch(weights=(B, D, N))``: free responses plus ``s_d R w_d`` per dimension."""
@@ -504,9 +552,19 @@ class DMP(SpringDamperPrimitive):
 
     def runner(self, y0: ArrayLike | None = None, goal: ArrayLike | None = None,
                dt: float | None = None, yd0: ArrayLike | None = None,
-               tau: float | None = None) -> "DMPRunner":
-        """A :class:`DMPRunner` for step-by-step execution (defaults: the demonstration's)."""
+               tau: float | None = None, limits: Limits | None = None,
+               policy: str = "scale") -> "DMPRunner":
+        """A :class:`DMPRunner` for step-by-step execution (defaults: the demonstration's).
+
+        With ``limits``, the planned (uncoupled) rollout is checked at construction
+        (:meth:`rollout` with ``limits``): if it breaks a derivative bound the runner runs
+        with ``tau' = k tau`` (start velocity ``/ k``), or raises
+        :class:`~motorbase.errors.InfeasibleMovementError` with ``policy="raise"`` or on
+        a workspace violation. Couplings added while stepping are not checked.
+        """
         y0, yd0, goal, tau, dt = self._defaults(y0, yd0, goal, tau, dt)
+        if limits is not None:
+            tau, yd0 = planned_stretch(self, y0, yd0, goal, tau, dt, limits, policy)
         return DMPRunner(self, y0, yd0, goal, tau, dt)
 
     # ---------------------------------------------------------- serialisation
