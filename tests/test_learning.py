@@ -350,3 +350,32 @@ def test_pibb_weights_property(costs, h):
     assert np.all(np.diff(w[order]) <= 1e-15)                 # lower cost, larger weight
     if np.ptp(costs) > 0:
         assert w[np.argmin(costs)] / w[np.argmax(costs)] == pytest.approx(np.exp(h), rel=1e-9)
+
+
+def test_limits_keep_the_learned_movement_feasible():
+    from motorbase import Limits
+    from motorbase.learning import InfeasibleMeanWarning, limit_violations
+    # peak accelerations by finite differences of the rollouts (as Limits.check_batch and
+    # rollout_batch(limits=) estimate them): demo 82, free PI-BB optimum 121
+    lim = Limits(acceleration=110.0)
+    dmp = viapoint_dmp()
+    free, _ = improve(dmp, VIA, n_updates=40, n_samples=10, sigma=50.0, seed=0)
+    best, hist = improve(dmp, VIA, n_updates=40, n_samples=10, sigma=50.0, seed=0, limits=lim)
+    view = PolicyParameters(dmp)
+    thetas = np.vstack([view.get_params(), PolicyParameters(free).get_params(),
+                        PolicyParameters(best).get_params()])
+    t, ys = rollout_samples(view, thetas)
+    v_demo, v_free, v_best = limit_violations(lim, t, ys)
+    factors, _ = lim.check_batch(ys, np.full(3, t[1] - t[0]))
+    assert v_demo == 0 and v_free > 0 and factors[1] > 1.02            # the free optimum breaks it
+    assert v_best == 0 and factors[2] <= 1 + 1e-6 and hist.mean_violations[-1] == 0
+    d_demo, d_free, d_best = VIA.distances(t, ys)
+    assert d_free <= VIA.radius and d_best < 0.8 * d_demo              # slower, but improving
+    assert (hist.violations > 0).any() and hist.settings["limits"]["acceleration"] == 110.0
+    back = History.from_dict(json.loads(json.dumps(hist.to_dict(), allow_nan=False)))
+    np.testing.assert_array_equal(back.violations, hist.violations)
+    with pytest.warns(InfeasibleMeanWarning, match="breaks the limits"):
+        improve(dmp, VIA, n_updates=1, n_samples=4, sigma=1.0, seed=0,
+                limits=Limits(velocity=1.0))                          # the demo needs 8.3/s
+    with pytest.raises(ParameterError):
+        improve(dmp, VIA, n_updates=1, limits="fast")

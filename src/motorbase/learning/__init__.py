@@ -6,7 +6,8 @@ the tasks in :mod:`motorbase.learning.tasks` are such costs. See ``docs/learning
 """
 
 from .executors import executor_name, map_ordered
-from .improve import CostFailureWarning, History, evaluate_costs, improve, rollout_samples
+from .improve import (CostFailureWarning, History, InfeasibleMeanWarning, evaluate_costs, improve,
+                      limit_violations, rollout_samples)
 from .params import ParameterBlock, PolicyParameters
 from .tasks import BallInCupTask, Box, ObstacleTask, ShapeViaPointTask, Sphere, ViaPointTask
 from .updaters import CMAES, METHODS, PIBB, CrossEntropy, Updater, make_updater, pibb_weights
@@ -20,6 +21,7 @@ __all__ = [
            "CostFailureWarning",
            "CrossEntropy",
            "History",
+           "InfeasibleMeanWarning",
            "ObstacleTask",
            "ParameterBlock",
            "PolicyParameters",
@@ -30,6 +32,7 @@ __all__ = [
            "evaluate_costs",
            "executor_name",
            "improve",
+           "limit_violations",
            "make_updater",
            "map_ordered",
            "pibb_weights",

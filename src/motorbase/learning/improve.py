@@ -15,6 +15,14 @@ a sample is recorded (``History.failures``, the sample's cost ``None``), the sam
 as the worst of its batch (the largest finite cost), and a :class:`CostFailureWarning` is
 issued; if every sample of an update fails, the distribution is left as it was. The
 parameters never become NaN.
+
+With ``limits=`` (:class:`motorbase.Limits`) every sampled rollout is checked
+(:meth:`~motorbase.Limits.check_batch`: the time stretch ``k >= 1`` its derivatives need and
+its distance outside the workspace box). Infeasible samples are ranked behind every feasible
+one and among themselves by their violation (the feasibility rules of Deb 2000, "An efficient
+constraint handling method for genetic algorithms", CMAME 186): for the update their cost is
+``max J_feasible + (max J - min J + 1) (1 + v)``, ``v = (k - 1) + excess / extent`` (extent:
+the largest range of the batch's positions). The recorded costs stay the task's.
 """
 
 from __future__ import annotations
@@ -30,6 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.limits import CHECK_RTOL, check_limits_argument
 from ..core.serialization import read_json, write_json_atomic
 from ..errors import ParameterError, SerializationError
 from ..primitives import DMP
@@ -40,6 +49,8 @@ from .updaters import Updater, make_updater
 __all__ = [
     "HISTORY_FORMAT",
     "CostFailureWarning",
+    "InfeasibleMeanWarning",
+    "limit_violations",
     "History",
     "evaluate_costs",
     "improve",
@@ -52,6 +63,10 @@ _N_CHUNKS = 8
 
 class CostFailureWarning(UserWarning):
     """A cost raised or returned NaN / inf for some samples (treated as the worst of the batch)."""
+
+
+class InfeasibleMeanWarning(UserWarning):
+    """The improved primitive's rollout breaks the ``limits`` given to :func:`improve`."""
 
 
 @dataclass
@@ -78,6 +93,9 @@ class History:
         ``{"update", "sample", "error"}`` per failed evaluation (``sample = -1``: the mean).
     settings : dict
         Arguments of the run (n_updates, n_samples, sigma, seed, updater settings).
+    violations, mean_violations : ndarray, shape (U, K) and (U + 1,), optional
+        With ``limits``: the violation ``v`` of every sample and of the mean (0 = within
+        the limits); ``None`` without limits.
     """
 
     method: str
@@ -89,15 +107,21 @@ class History:
     weights: np.ndarray
     failures: list[dict[str, Any]] = field(default_factory=list)
     settings: dict[str, Any] = field(default_factory=dict)
+    violations: np.ndarray | None = None
+    mean_violations: np.ndarray | None = None
 
     _ARRAYS = ("costs", "mean_costs", "means", "covariances", "weights")
+    _OPTIONAL = ("violations", "mean_violations")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON types; NaN costs become ``None``."""
         out: dict[str, Any] = {"format": HISTORY_FORMAT, "version": 1, "method": self.method,
                                "layout": self.layout, "failures": self.failures,
                                "settings": self.settings}
-        for name in self._ARRAYS:
+        for name in self._ARRAYS + self._OPTIONAL:
+            if getattr(self, name) is None:
+                out[name] = None
+                continue
             arr = np.asarray(getattr(self, name), dtype=float)
             out[name] = np.where(np.isfinite(arr), arr, np.nan).astype(object)
             out[name][~np.isfinite(arr)] = None
@@ -110,6 +134,8 @@ class History:
         if not isinstance(data, dict) or data.get("format") != HISTORY_FORMAT:
             raise SerializationError(f"not a {HISTORY_FORMAT} document")
         arrays = {name: np.array(data[name], dtype=float) for name in cls._ARRAYS}
+        arrays.update({name: None if data.get(name) is None else np.array(data[name], dtype=float)
+                       for name in cls._OPTIONAL})
         return cls(method=data["method"], layout=data["layout"], failures=data["failures"],
                    settings=data["settings"], **arrays)
 
@@ -201,6 +227,34 @@ def evaluate_costs(cost: Callable, t: np.ndarray | None, ys: Any, executor: Any 
     return values, [r[1] for r in results]
 
 
+# ---------------------------------------------------------------------------- limits
+def limit_violations(limits: Any, t: np.ndarray | None, ys: Any) -> np.ndarray:
+    """Violation ``v = (k - 1) + excess / extent`` of each rollout (module docstring), (M,).
+
+    ``k`` is the time stretch and ``excess`` the distance outside the box from
+    :meth:`motorbase.Limits.check_batch`; ``extent`` the largest range of the positions.
+    0 means within the limits (stretches below ``1 + CHECK_RTOL`` count as 1).
+    """
+    if t is None:                      # learned tau: rollouts of different lengths
+        parts = [limit_violations(limits, tm, ym[None]) for tm, ym in ys]
+        return np.concatenate(parts)
+    steps = np.full(len(ys), float(t[1] - t[0]))
+    factors, excess = limits.check_batch(np.asarray(ys), steps)
+    extent = max(float(np.ptp(ys, axis=1).max()), 1e-300)
+    stretch = np.where(factors > 1.0 + CHECK_RTOL, factors - 1.0, 0.0)
+    return stretch + np.asarray(excess, dtype=float) / extent
+
+
+def _feasible_first(costs: np.ndarray, violation: np.ndarray) -> np.ndarray:
+    """Costs for the update: infeasible samples behind all feasible ones, ranked by violation."""
+    bad = violation > 0
+    if not bad.any():
+        return costs
+    base = costs[~bad].max() if (~bad).any() else costs.min()
+    span = float(costs.max() - costs.min()) + 1.0
+    return np.where(bad, base + span * (1.0 + violation), costs)
+
+
 # --------------------------------------------------------------------------- improve
 def _check_int(value: Any, name: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
@@ -232,7 +286,8 @@ def improve(primitive: Any, cost: Callable, method: str | Updater = "pibb", n_up
             lower: ArrayLike | None = None, upper: ArrayLike | None = None,
             dt: float | None = None, duration: float | None = None,
             updater_options: dict[str, Any] | None = None,
-            progress: Callable[[int, int, str], None] | None = None) -> tuple[Any, History]:
+            progress: Callable[[int, int, str], None] | None = None,
+            limits: Any = None) -> tuple[Any, History]:
     """Improve a fitted primitive's parameters to lower ``cost``; return it and the history.
 
     Parameters
@@ -266,6 +321,10 @@ def improve(primitive: Any, cost: Callable, method: str | Updater = "pibb", n_up
         Keyword arguments of the updater (e.g. ``{"h": 10, "covariance": "decay"}``).
     progress : callable, optional
         ``progress(done, total, what)`` after each update.
+    limits : Limits, optional
+        Movement limits every sampled rollout should respect: infeasible samples rank
+        behind the feasible ones (module docstring); ``History.violations`` records them,
+        and an :class:`InfeasibleMeanWarning` says when the final mean still breaks them.
 
     Returns
     -------
@@ -280,6 +339,7 @@ def improve(primitive: Any, cost: Callable, method: str | Updater = "pibb", n_up
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
         raise ParameterError(f"seed must be an integer or None, got {seed!r}")
     executor_name(executor)
+    limits = check_limits_argument(limits)
     view = PolicyParameters(copy.deepcopy(primitive), goal=goal, tau=tau, lower=lower, upper=upper)
     std = _check_sigma(sigma, view.size)
     updater = copy.deepcopy(make_updater(method, **(updater_options or {})))
@@ -290,6 +350,8 @@ def improve(primitive: Any, cost: Callable, method: str | Updater = "pibb", n_up
     means, covs = np.empty((n_updates + 1, p)), np.empty((n_updates + 1, p, p))
     mean_costs = np.full(n_updates + 1, np.nan)
     failures: list[dict[str, Any]] = []
+    violations = None if limits is None else np.zeros((n_updates, n_samples))
+    mean_violations = None if limits is None else np.zeros(n_updates + 1)
     for u in range(n_updates + 1):
         means[u], covs[u] = updater.mean, updater.cov
         last = u == n_updates
@@ -298,6 +360,9 @@ def improve(primitive: Any, cost: Callable, method: str | Updater = "pibb", n_up
         t, ys = rollout_samples(view, thetas, dt, duration)
         values, errors = evaluate_costs(cost, t, ys, executor)
         mean_costs[u] = values[0]
+        violation = None if limits is None else limit_violations(limits, t, ys)
+        if violation is not None:
+            mean_violations[u] = violation[0]
         failed = [(k - 1, e) for k, e in enumerate(errors) if e is not None]
         failures.extend({"update": u, "sample": k, "error": e} for k, e in failed)
         if failed:
@@ -311,15 +376,25 @@ def improve(primitive: Any, cost: Callable, method: str | Updater = "pibb", n_up
                                  f"({errors[0]}); check that it accepts cost(t (T,), y (T, D))")
         costs[u] = values[1:]
         if np.isfinite(costs[u]).any():
-            weights[u] = updater.tell(samples, _worst_filled(costs[u]))
+            ranked = _worst_filled(costs[u])
+            if violation is not None:
+                violations[u] = violation[1:]
+                ranked = _feasible_first(ranked, violation[1:])
+            weights[u] = updater.tell(samples, ranked)
         if progress is not None:
             progress(u + 1, n_updates, f"update {u + 1}/{n_updates}")
     view.set_params(means[-1])
+    if mean_violations is not None and mean_violations[-1] > 0:
+        warnings.warn(f"the improved movement breaks the limits (violation {mean_violations[-1]:.3g}: "
+                      "time stretch - 1 + workspace excess / extent); roll it out with "
+                      "limits= to time-scale it, or run more updates", InfeasibleMeanWarning,
+                      stacklevel=2)
     settings = {"n_updates": n_updates, "n_samples": n_samples, "sigma": std.tolist(),
                 "seed": seed, "goal": goal, "tau": tau, "dt": dt, "duration": duration,
-                "updater": updater.to_dict()}
+                "updater": updater.to_dict(),
+                "limits": None if limits is None else limits.to_dict()}
     layout = [{"name": b.name, "start": b.start, "stop": b.stop, "shape": list(b.shape)}
               for b in view.layout]
     history = History(updater.name, layout, costs, mean_costs, means, covs, weights, failures,
-                      settings)
+                      settings, violations, mean_violations)
     return view.primitive, history
