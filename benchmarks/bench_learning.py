@@ -90,8 +90,7 @@ def load_dmpbbo():
                 Task=TaskViapoint), None
 
 
-def run_dmpbbo(lib, seed: int) -> dict:
-    """dmpbbo's demo (module docstring), in the loop of its run_optimization_task."""
+def _dmpbbo_setup(lib):
     ts, y = _min_jerk_demo()
     traj = lib["Traj"].from_min_jerk(ts, y[0], y[-1])
     dmp = lib["Dmp"].from_traj(traj, [lib["RBFN"](10, 0.9) for _ in range(2)])
@@ -99,7 +98,12 @@ def run_dmpbbo(lib, seed: int) -> dict:
     task = lib["Task"](VIA, viapoint_time=None, viapoint_radius=RADIUS, goal=dmp.y_attr,
                        goal_time=1.1 * dmp.tau, viapoint_weight=1.0,
                        acceleration_weight=0.00005, goal_weight=0.0)
-    solver = lib["Solver"](dmp, 0.01, 1.5)
+    return dmp, task, lib["Solver"](dmp, 0.01, 1.5)
+
+
+def run_dmpbbo(lib, seed: int) -> dict:
+    """dmpbbo's demo (module docstring), in the loop of its run_optimization_task."""
+    dmp, task, solver = _dmpbbo_setup(lib)
     n = dmp.get_param_vector_size()
     dist = lib["Distribution"](np.zeros(n), 1000.0 * np.eye(n))
     updater = lib["Updater"](eliteness=10, weighting_method="PI-BB", max_level=None,
@@ -119,17 +123,6 @@ def run_dmpbbo(lib, seed: int) -> dict:
     costs.append(task.evaluate_rollout(cost_vars, dist.mean)[0])
     dists.append(_dmpbbo_distance(cost_vars))
     return {"distances": np.array(dists), "costs": np.array(costs), "wall": wall}
-
-
-def _dmpbbo_setup(lib):
-    ts, y = _min_jerk_demo()
-    traj = lib["Traj"].from_min_jerk(ts, y[0], y[-1])
-    dmp = lib["Dmp"].from_traj(traj, [lib["RBFN"](10, 0.9) for _ in range(2)])
-    dmp.set_selected_param_names("weights")
-    task = lib["Task"](VIA, viapoint_time=None, viapoint_radius=RADIUS, goal=dmp.y_attr,
-                       goal_time=1.1 * dmp.tau, viapoint_weight=1.0,
-                       acceleration_weight=0.00005, goal_weight=0.0)
-    return dmp, task, lib["Solver"](dmp, 0.01, 1.5)
 
 
 def run_hybrid(lib, seed: int) -> dict:
@@ -178,10 +171,7 @@ def exploration_spread(lib, seed: int = 12345, n: int = 200) -> dict:
     _, ys = rollout_samples(view, np.vstack([np.zeros(20), samples]), dt=0.01, duration=0.75)
     out = {"motorbase": float(np.sqrt(np.mean((ys[1:] - ys[:1]) ** 2)))}
     if lib is not None:
-        traj = lib["Traj"].from_min_jerk(ts, y[0], y[-1])
-        dmp = lib["Dmp"].from_traj(traj, [lib["RBFN"](10, 0.9) for _ in range(2)])
-        dmp.set_selected_param_names("weights")
-        solver = lib["Solver"](dmp, 0.01, 1.5)
+        _, _, solver = _dmpbbo_setup(lib)
         base = solver.perform_rollout(np.zeros(20))[:, 1:3]
         dev = np.array([solver.perform_rollout(s)[:, 1:3] - base for s in samples])
         out["dmpbbo"] = float(np.sqrt(np.mean(dev ** 2)))

@@ -16,7 +16,9 @@ Each task starts from a DMP fitted to a demonstration and improves its weights w
 Metrics (per task and method): the cost of the distribution mean per update (median and
 quartiles over seeds, ``curve_*``), the final cost, the task measure (via-point distance,
 penetration depth, success), updates until the measure is met (``updates_to_*``, ``None``
-when never), and the wall time per update (ms). Figures: learning curves and before / after
+when never), the wall time per update (ms), and the peak velocity and acceleration of the
+start and the learned movement (``peak_*``, finite differences, units of the task per s and
+s^2; the ball-in-cup cup moves in m). Figures: learning curves and before / after
 movements.
 """
 
@@ -146,7 +148,7 @@ def _first(mask: np.ndarray) -> int | None:
 
 def _run_method(task: dict[str, Any], method: str, tc: dict[str, Any], seeds: int) -> dict[str, Any]:
     dmp, start_view = task["dmp"], PolicyParameters(task["dmp"])
-    curves, measures, firsts, walls, finals = [], [], [], [], []
+    curves, measures, firsts, walls, finals, peaks = [], [], [], [], [], []
     for seed in range(seeds):
         t0 = time.perf_counter()
         best, hist = improve(dmp, task["cost"], method=method, n_updates=tc["n_updates"],
@@ -156,6 +158,10 @@ def _run_method(task: dict[str, Any], method: str, tc: dict[str, Any], seeds: in
         walls.append((time.perf_counter() - t0) / max(tc["n_updates"], 1))
         t, ys = rollout_samples(start_view, hist.means, **task["rollout"])
         measure = np.asarray(task["measure"](t, ys), dtype=float)
+        step = float(t[1] - t[0])
+        peaks.append([float(np.abs(np.gradient(ys[i], step, axis=0)).max()) for i in (0, -1)]
+                     + [float(np.abs(np.gradient(np.gradient(ys[i], step, axis=0), step,
+                                                 axis=0)).max()) for i in (0, -1)])
         curves.append(hist.mean_costs)
         measures.append(measure)
         firsts.append(_first(measure <= task["threshold"]))
@@ -172,7 +178,13 @@ def _run_method(task: dict[str, Any], method: str, tc: dict[str, Any], seeds: in
            "updates_to_threshold": firsts,
            "updates_to_threshold_median": float(np.median(reached)) if reached else None,
            "updates_to_threshold_max": (max(reached) if len(reached) == seeds else None),
-           "wall_ms_per_update_median": 1e3 * float(np.median(walls))}
+           "wall_ms_per_update_median": 1e3 * float(np.median(walls)),
+           # peak |yd| (units/s) and |ydd| (units/s^2) per dimension by finite differences,
+           # start movement and learned movement (median over seeds): what a robot must do
+           "peak_velocity_start": float(np.median([q[0] for q in peaks])),
+           "peak_velocity_final_median": float(np.median([q[1] for q in peaks])),
+           "peak_acceleration_start": float(np.median([q[2] for q in peaks])),
+           "peak_acceleration_final_median": float(np.median([q[3] for q in peaks]))}
     if task["measure_name"] == "viapoint_distance":
         out["updates_to_radius_max"] = out["updates_to_threshold_max"]
     return {"metrics": out, "best": finals[int(np.argmin(curves_arr[:, -1]))]}
