@@ -25,8 +25,9 @@ def test_runtime_scenario_small(tmp_path):
     assert m["recognition_messages"] == m["recognition_updates"] > 100
     assert m["recognition_bad_messages"] == 0
     written = json.loads((tmp_path / "runtime" / "metrics.json").read_text())
-    assert {t["metric"] for t in written["targets"]} >= {"dds_250hz_received_pct",
-                                                         "in_process_misses_per_10k"}
+    metrics = {t["metric"] for t in written["targets"]}
+    assert metrics >= {"dds_250hz_received_pct", "final_speed_mm_s_max"}
+    assert "in_process_misses_per_10k" not in metrics        # timing targets: full runs only
     assert set(result.figures) == {"latency", "paths"}
     for path in result.figures.values():
         assert path.stat().st_size > 20_000
