@@ -18,7 +18,7 @@ from motorbase.runtime import (ArraySource, CommandGuard, ListSink, PrimitiveCon
 @pytest.fixture(scope="module")
 def dmp():
     demo = minimum_jerk(y0=[0.0, 0.0, 0.0], g=[0.3, 0.1, -0.2], duration=0.4, dt=0.002)
-    return DMP(n_basis=20).fit(demo)
+    return DMP(n_basis=20, scaling="goal-start").fit(demo)     # the shuttle mirrors its legs
 
 
 def _plan(dmp, rate):
@@ -190,16 +190,30 @@ def test_runner_period_must_match_the_rate(dmp):
 
 def test_shuttle_runs_there_and_back_within_the_limits(dmp):
     from motorbase.runtime import ShuttleController
-    from motorbase.runtime.plan import feasible_runner
 
     demo = minimum_jerk(y0=[0.0, 0.0, 0.0], g=[0.3, 0.1, -0.2], duration=0.4, dt=0.002)
     limits = Limits.from_demonstrations([demo])
-    _, plan, k = feasible_runner(dmp, 0.002, limits)
-    assert limits.check(plan).ok and k >= 1.0
-    ctrl = ShuttleController(dmp, 0.002, tau=k * dmp.tau_)
+    ctrl = ShuttleController(dmp, 0.002, limits=limits)
     sink = ListSink()
-    report = StreamLoop(None, ctrl, sink, 500.0, limits=limits).run(n_ticks=3 * ctrl.leg_steps)
-    assert report.stop_reason == "duration" and ctrl.legs >= 2
+    n = ctrl.leg_steps
+    report = StreamLoop(None, ctrl, sink, 500.0, limits=limits).run(n_ticks=4 * n)
+    assert report.stop_reason == "duration" and ctrl.legs >= 2, report.error
+    assert all(k >= 1.0 for k in ctrl.stretches)
     assert np.max(np.abs(np.diff(sink.y, axis=0))) < 0.01          # continuous across legs
-    back = sink.y[2 * ctrl.leg_steps - 1]                            # end of the second leg
+    back = sink.y[n + ctrl.leg_steps - 1]                             # end of the way back
     np.testing.assert_allclose(back, dmp.y0_, atol=0.01)
+
+
+def test_a_controller_error_stops_the_loop_safely():
+    from motorbase.errors import InfeasibleMovementError
+
+    class Fails(_Slow):
+        def step(self, obs):
+            if self.k == 12:
+                raise InfeasibleMovementError("the next leg leaves the workspace", "workspace")
+            return super().step(obs)
+
+    sink = ListSink()
+    report = StreamLoop(None, Fails(at=-1), sink, 500.0).run(n_ticks=50)
+    assert report.stop_reason == "controller-error" and "workspace" in report.error
+    assert sink.t.size == 12 + report.n_stop_commands and sink.yd[-1, 0] == 0.0

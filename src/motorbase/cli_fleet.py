@@ -2,7 +2,7 @@
 
 Commands::
 
-    motorbase db export --format lerobot-v3 DIR [--db URL] [--kind K]
+    motorbase db export --format lerobot-v3 DIR [--db URL] [--kind K]   (npz|csv: cli_db)
     motorbase db import DIR --format lerobot-v3 [--db URL]          (in motorbase.cli_db)
     motorbase db build --engine dask [--workers N | --scheduler ADDRESS]   (in motorbase.cli_db)
     motorbase db serve-local DIR [--port P]        a throw-away PostgreSQL server, until Ctrl-C
@@ -68,15 +68,27 @@ def import_dataset(paths: list[Path], db: str, fmt: str, kind: str | None) -> No
 def db_export(
     directory: Annotated[Path, typer.Argument(metavar="DIR", help="new data set folder")],
     db: _DbOption = "motorbase.db",
-    fmt: Annotated[str, typer.Option("--format", help="lerobot-v3")] = "lerobot-v3",
+    fmt: Annotated[str, typer.Option(
+        "--format", help="npz (one file per clip, exact), csv (t and positions) or "
+                         "lerobot-v3 (a Parquet data set)")] = "npz",
     kind: Annotated[Optional[str], typer.Option(help="export only clips of this kind")] = None,
-    robot_type: Annotated[str, typer.Option(help="info.json robot_type")] = "unknown",
+    robot_type: Annotated[str, typer.Option(help="lerobot-v3: info.json robot_type")
+                          ] = "unknown",
+    clip_id: Annotated[Optional[list[int]], typer.Option(
+        "--id", help="npz/csv: only this clip (repeatable)")] = None,
 ) -> None:
-    """Write the store's clips as a data set (LeRobot v3.0: Parquet, meta/info.json)."""
+    """Write the store's clips as files (npz, csv, with clips.json) or as a LeRobot v3.0 data
+    set (Parquet, meta/info.json)."""
+    from .cli_db import EXPORT_FORMATS, export_files
     from .database.lerobot import export_lerobot
 
+    if fmt in EXPORT_FORMATS:
+        export_files(directory, db, fmt, kind, clip_id)
+        return
     with _cli_errors():
-        _check_format(fmt)
+        if fmt not in FORMATS:
+            raise ParameterError(f"unknown --format {fmt!r}; choose one of "
+                                 f"{', '.join((*EXPORT_FORMATS, *FORMATS))}")
         with _open_store(db, readonly=True) as store:
             out = export_lerobot(store, directory, kind=kind, robot_type=robot_type)
         console.print(f"exported {out.n_episodes} episode(s), {out.n_frames:,} frames into "

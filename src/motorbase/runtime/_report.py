@@ -10,7 +10,7 @@ import numpy as np
 __all__ = ["LoopReport", "STOP_REASONS"]
 
 STOP_REASONS = ("completed", "duration", "source-exhausted", "source-timeout", "source-error",
-                "limit", "overrun", "requested", "interrupted")
+                "limit", "overrun", "requested", "interrupted", "controller-error")
 
 
 def _percentiles(values: np.ndarray) -> dict[str, float | None]:

@@ -8,10 +8,15 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["thin", "path_trace", "time_traces"]
+__all__ = ["database_series", "path_trace", "rounded", "thin", "time_traces"]
 
 
-def thin(values: np.ndarray, max_points: int = 400) -> np.ndarray:
+def rounded(values: Any, digits: int = 5) -> list[float]:
+    """Values as a list rounded to ``digits`` significant digits (short JSON, no float noise)."""
+    return [float(f"{v:.{digits}g}") for v in np.asarray(values, dtype=float).ravel()]
+
+
+def thin(values: np.ndarray, max_points: int = 300) -> np.ndarray:
     """Every k-th row of ``values`` (T, ...) so that at most ``max_points`` remain, last kept."""
     values = np.asarray(values)
     if len(values) <= max_points:
@@ -24,7 +29,7 @@ def path_trace(y: np.ndarray, name: str, step: str | None = None, dims: tuple[in
                dash: bool = False, scale: float = 1.0, **extra: Any) -> dict[str, Any]:
     """A path in the plane of ``dims`` (positions (T, D) times ``scale``) as one trace."""
     p = thin(np.asarray(y, dtype=float)[:, list(dims)]) * scale
-    return {"name": name, "x": p[:, 0].tolist(), "y": p[:, 1].tolist(), "mode": "lines",
+    return {"name": name, "x": rounded(p[:, 0]), "y": rounded(p[:, 1]), "mode": "lines",
             "step": step, "dash": dash, **extra}
 
 
@@ -33,7 +38,7 @@ def time_traces(t: np.ndarray, y: np.ndarray, names: list[str], step: str | None
     """One trace per column of ``y`` (T, D) against time ``t`` (T,) s."""
     idx = thin(np.arange(len(t)))
     y = np.asarray(y, dtype=float).reshape(len(t), -1)
-    return [{"name": name, "x": np.asarray(t)[idx].tolist(), "y": (y[idx, d] * scale).tolist(),
+    return [{"name": name, "x": rounded(np.asarray(t)[idx]), "y": rounded(y[idx, d] * scale),
              "mode": "lines", "step": step, "dash": dash} for d, name in enumerate(names)]
 
 
@@ -66,13 +71,13 @@ def database_series(index: Any, demos: list[Any], new: list[Any], units: str = "
         ey: list[float | None] = []
         for i, j in zip(coo.row, coo.col):
             if i != j and i < nodes.size and j < nodes.size:
-                ex += [float(rep[i, 0]), float(rep[j, 0]), None]
-                ey += [float(rep[i, 1]), float(rep[j, 1]), None]
+                ex += [*rounded(rep[[i, j], 0]), None]
+                ey += [*rounded(rep[[i, j], 1]), None]
         step = f"{lv} ({nodes.size} nodes)"
         traces.append({"name": "transitions", "x": ex, "y": ey, "mode": "lines", "step": step,
                        "color": "#888888", "width": 0.8})
         frames = np.asarray(tree.n_frames)[nodes]
-        traces.append({"name": "nodes", "x": rep[:, 0].tolist(), "y": rep[:, 1].tolist(),
+        traces.append({"name": "nodes", "x": rounded(rep[:, 0]), "y": rounded(rep[:, 1]),
                        "mode": "markers", "step": step, "color": "#D55E00", "size": 6,
                        "text": [f"node {int(n)}, {int(f)} frames" for n, f in zip(nodes, frames)]})
     movements = [path_trace(d.y, "demonstrations", color="#0072B2", width=1.0,

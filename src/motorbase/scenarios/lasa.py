@@ -51,9 +51,9 @@ TARGETS = [
            "mean reproduction RMSE over the shapes, goal = the demonstration's end"),
     Target("rmse_mm_max", "<=", 0.05, "issue 2 (Ijspeert et al. 2013, DMP with 50 kernels)",
            "worst shape's reproduction RMSE"),
-    Target("new_goal_end_error_mm_max", "<=", 0.5, "Ijspeert et al. 2013, Sec. 2.1 (goal "
+    Target("new_goal_end_error_mm_max", "<=", 0.5, "Ijspeert et al. 2013, eqs. 2.1-2.3 (goal "
            "convergence)", "a shifted goal is reached at t = tau"),
-    Target("time_scaling_deviation_mm_max", "<=", 1e-6, "Ijspeert et al. 2013, eq. 1-2 "
+    Target("time_scaling_deviation_mm_max", "<=", 1e-6, "Ijspeert et al. 2013, eqs. 2.1-2.3 "
            "(temporal scaling by tau)", "rollout at k tau with step k dt equals the reproduction"),
     Target("n_shapes", ">=", 30, "Khansari-Zadeh & Billard 2011 (the 30 LASA shapes)",
            "every shape of the data set was fitted", small=False),
