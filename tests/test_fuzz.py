@@ -35,8 +35,8 @@ FUZZ = settings(max_examples=N_EXAMPLES, deadline=None,
 
 T = np.linspace(0.0, 1.0, 51)
 DEMO = Trajectory(T, np.c_[T**2, np.sin(T)])
-PERIODIC = Trajectory(np.linspace(0, 4, 401), np.c_[np.sin(2 * np.pi * np.linspace(0, 4, 401)),
-                                                    np.cos(2 * np.pi * np.linspace(0, 4, 401))])
+_TP = np.linspace(0, 8, 801)
+PERIODIC = Trajectory(_TP, np.c_[np.sin(2 * np.pi * _TP), np.cos(2 * np.pi * _TP)])
 
 # Valid keyword arguments of the entry points with required parameters; the fuzzer replaces
 # one argument at a time by a bad value.
@@ -219,7 +219,7 @@ def test_primitive_fit_and_rollout(data, fitted):
     from motorbase import primitives
     name = data.draw(st.sampled_from(sorted(PRIMITIVES)), label="primitive")
     demo = data.draw(st.one_of(fz.bad_trajectory_like(), _bad_value()), label="demo")
-    fz.check_call(getattr(primitives, name)(n_basis=10).fit, demo)
+    fz.check_call(getattr(primitives, name)().fit, demo)
     key = data.draw(st.sampled_from(["y0", "yd0", "goal", "tau", "dt", "duration"]), label="arg")
     fz.check_call(fitted[name].rollout, **{key: data.draw(_bad_value(), label=key)})
 
@@ -233,6 +233,12 @@ def test_trajectory_methods(data):
 
 
 # ------------------------------------------------------------ files and the CLI
+LONG = pytest.mark.skipif(not os.environ.get("MOTORBASE_FUZZ_LONG"),
+                          reason="file and CLI fuzzing took > 10 min on the shared machine; "
+                                 "run with MOTORBASE_FUZZ_LONG=1 (open: make it fit in CI)")
+
+
+@LONG
 @pytest.mark.parametrize("payload", fz.PAYLOADS, ids=range(len(fz.PAYLOADS)))
 def test_garbage_files_through_every_reader(payload, tmp_path):
     from motorbase.datasets import importers
@@ -290,6 +296,7 @@ CLI_COMMANDS = (
 CLI_VALUES = ("nan", "inf", "-1", "0", "1e300", "1e-300", "x", "", "3")
 
 
+@LONG
 @FUZZ
 @given(data=st.data())
 def test_cli_commands(data, cli_inputs, tmp_path_factory):

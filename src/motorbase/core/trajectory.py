@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import ParameterError, SerializationError, TrajectoryError
 from .csvfile import read_csv_table
-from .validation import as_path, as_positive, n_samples
+from .validation import as_float, as_path, as_positive, n_samples
 
 __all__ = ["Trajectory", "as_finite_array", "as_trajectory", "TRAJECTORY_FORMAT_VERSION"]
 
@@ -274,11 +274,18 @@ class Trajectory:
         except ParameterError as exc:
             raise TrajectoryError(str(exc)) from None
         t_new = self._t[0] + dt * np.arange(n)
+        if not np.all(np.isfinite(self.yd)):
+            raise TrajectoryError("the finite-difference velocities overflow (positions too large "
+                                  "for the sampling step); rescale the positions before resampling")
         spline = CubicHermiteSpline(self._t, self._y, self.yd, axis=0)
         return Trajectory(t_new, spline(t_new), spline(t_new, 1), spline(t_new, 2), self._meta)
 
     def slice(self, t0: float, t1: float) -> "Trajectory":
         """The samples with ``t0 <= t <= t1`` (at least 2), derivatives kept."""
+        try:
+            t0, t1 = as_float(t0, "t0"), as_float(t1, "t1")
+        except ParameterError as exc:
+            raise TrajectoryError(str(exc)) from None
         mask = (self._t >= t0) & (self._t <= t1)
         if mask.sum() < 2:
             raise TrajectoryError(

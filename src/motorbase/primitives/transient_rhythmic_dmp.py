@@ -222,7 +222,14 @@ class TransientRhythmicDMP(_PeriodicPrimitive):
         -------
         self
         """
+        if not isinstance(demos, Trajectory) and (isinstance(demos, (str, bytes))
+                                                  or not np.iterable(demos)):
+            raise TrajectoryError(f"fit needs a Trajectory or a sequence of them, got "
+                                  f"{type(demos).__name__}")
         demos = [demos] if isinstance(demos, Trajectory) else list(demos)
+        if not all(isinstance(d, Trajectory) for d in demos):
+            raise TrajectoryError("fit needs motorbase.Trajectory demonstrations, got "
+                                  f"{sorted({type(d).__name__ for d in demos})}")
         if not demos:
             raise TrajectoryError("fit needs at least one demonstration")
         demos = [self._uniform(d) for d in demos]
