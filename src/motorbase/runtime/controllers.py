@@ -83,33 +83,42 @@ class ShuttleController:
 
     Each leg is a fresh runner of ``primitive`` at period ``dt``: start -> goal, then back
     to the start from where the last leg ended (``y0`` = here, ``yd0`` = the velocity here),
-    and so on, so positions and velocities are continuous across legs. With ``limits`` each
-    leg is made feasible on its own (:func:`~motorbase.runtime.plan.feasible_runner`: the
+    and so on, so positions and velocities are continuous across legs. With ``limits`` both
+    directions are made feasible once, at construction
+    (:func:`~motorbase.runtime.plan.feasible_runner`; the way back from where the first leg
+    ends): the
     way back is a different movement -- with ``scaling="pastor"`` a moved goal shifts the
-    shape instead of mirroring it -- and the new leg's start is a step in acceleration,
-    ``ydd(0) = (alpha_z beta_z (g - y0) + f(1)) / tau^2``, which the loop's check charges).
-    A leg lasts ``settle`` times its (stretched) duration, so that it has come to rest.
-    ``stretches`` lists each leg's stretch.
+    shape instead of mirroring it -- and each leg's start is a step in acceleration,
+    ``ydd(0) = (alpha_z beta_z (g - y0) + f(1)) / tau^2``, which the loop's check charges.
+    Nothing is planned inside a tick (a new leg only builds a runner), so leg changes cost
+    no deadline. A leg lasts ``settle`` times its (stretched) duration, so that it has come
+    to rest. ``stretches`` holds the forward and the backward stretch.
     """
 
     def __init__(self, primitive: Any, dt: float, tau: float | None = None,
                  settle: float = 1.5, limits: Any = None) -> None:
         from .plan import feasible_runner
 
-        self._plan = feasible_runner
         self.primitive, self.dt, self.limits = primitive, float(dt), limits
         self.tau = float(primitive.tau_ if tau is None else tau)
         self.settle = float(settle)
-        first, _, k = feasible_runner(primitive, self.dt, limits, tau=self.tau)
+        first, plan, k_fwd = feasible_runner(primitive, self.dt, limits, tau=self.tau)
         self._ends = (np.asarray(first.y, dtype=float), np.asarray(primitive.goal_, dtype=float))
         self.n_dims = int(self._ends[0].shape[0])
+        self.stretches, self.legs = (k_fwd, k_fwd), 0
+        probe = primitive.runner(dt=self.dt, tau=k_fwd * self.tau)
+        for _ in range(self.leg_steps):                  # where the first leg will end
+            probe.step()
+        _, _, k_back = feasible_runner(primitive, self.dt, limits, goal=self._ends[0],
+                                       y0=probe.y, yd0=probe.yd, tau=self.tau)
+        self.stretches = (k_fwd, k_back)
         self._start = (self._ends[0].copy(), np.asarray(first.yd, dtype=float))
-        self.runner, self.legs, self.stretches = first, 0, [k]
+        self.runner, self.legs = first, 0
 
     @property
     def leg_steps(self) -> int:
         """Steps of the current leg."""
-        return int(round(self.settle * self.stretches[-1] * self.tau / self.dt))
+        return int(round(self.settle * self.stretches[self.legs % 2] * self.tau / self.dt))
 
     @property
     def start(self) -> tuple[np.ndarray, np.ndarray]:
@@ -118,10 +127,10 @@ class ShuttleController:
     def step(self, observation: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         if self.runner.n_steps >= self.leg_steps:
             self.legs += 1
-            goal = self._ends[1] if self.legs % 2 == 0 else self._ends[0]
-            self.runner, _, k = self._plan(self.primitive, self.dt, self.limits, goal=goal,
-                                           y0=self.runner.y, yd0=self.runner.yd, tau=self.tau)
-            self.stretches.append(k)
+            back = self.legs % 2
+            self.runner = self.primitive.runner(
+                y0=self.runner.y, yd0=self.runner.yd, goal=self._ends[0 if back else 1],
+                dt=self.dt, tau=self.stretches[back] * self.tau)
         y, yd = self.runner.step()
         return np.asarray(y, dtype=float), np.asarray(yd, dtype=float)
 
