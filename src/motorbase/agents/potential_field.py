@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.validation import as_float
 from ..errors import ParameterError
 from ..primitives._base import as_positive
 
@@ -43,7 +44,11 @@ POTENTIALS = ("gaussian", "firas")
 
 
 def _point(value: ArrayLike, name: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a finite 2-D or 3-D point, got {value!r:.60}"
+                             ) from None
     if arr.ndim != 1 or arr.size not in (2, 3) or not np.all(np.isfinite(arr)):
         raise ParameterError(f"{name} must be a finite 2-D or 3-D point, got {value!r}")
     return arr
@@ -58,7 +63,7 @@ class Sphere:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center", _point(self.center, "Sphere.center"))
-        r = float(self.radius)
+        r = as_float(self.radius, "Sphere.radius")
         if not np.isfinite(r) or r < 0:
             raise ParameterError(f"Sphere.radius must be >= 0, got {self.radius!r}")
         object.__setattr__(self, "radius", r)
@@ -80,9 +85,13 @@ class Box:
 
     def __post_init__(self) -> None:
         c = _point(self.center, "Box.center")
-        h = np.asarray(self.half, dtype=float)
+        try:
+            h = np.asarray(self.half, dtype=float)
+        except (TypeError, ValueError):
+            h = np.full(c.shape, np.nan)
         if h.shape != c.shape or not np.all(np.isfinite(h)) or np.any(h <= 0):
-            raise ParameterError(f"Box.half must be {c.size} positive numbers, got {self.half!r}")
+            raise ParameterError(f"Box.half must be {c.size} positive numbers, got "
+                                 f"{self.half!r:.60}")
         object.__setattr__(self, "center", c)
         object.__setattr__(self, "half", h)
 
@@ -142,7 +151,7 @@ class PotentialField:
         dims = {o.center.size for o in obstacles}
         if len(dims) != 1:
             raise ParameterError(f"obstacles mix spatial dimensions {sorted(dims)}")
-        if potential not in POTENTIALS:
+        if not isinstance(potential, str) or potential not in POTENTIALS:
             raise ParameterError(f"potential must be one of {POTENTIALS}, got {potential!r}")
         self.obstacles = tuple(obstacles)
         self.n_dims = dims.pop()

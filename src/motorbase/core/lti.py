@@ -36,10 +36,18 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.signal import lfilter
 
 from ..errors import ParameterError
 from .validation import as_positive
+
+
+def lfilter(*args, **kwargs):
+    """``scipy.signal.lfilter``, imported on first use: importing ``scipy.signal`` takes
+    ~0.5-0.8 s, which every ``motorbase`` command would pay at start-up otherwise."""
+    from scipy.signal import lfilter as _lfilter
+
+    return _lfilter(*args, **kwargs)
+
 
 __all__ = ["SpringDamperDiscretization", "HOLDS", "discretize", "van_loan_chain", "expm_small"]
 
@@ -129,7 +137,7 @@ class SpringDamperDiscretization:
     def __post_init__(self) -> None:
         for name in ("alpha", "beta", "tau", "dt"):
             as_positive(getattr(self, name), name)
-        if self.hold not in HOLDS:
+        if not isinstance(self.hold, str) or self.hold not in HOLDS:
             raise ParameterError(f"hold must be one of {HOLDS}, got {self.hold!r}")
         h = self.dt
         a_h = np.array([[0.0, 1.0], [-self.alpha * self.beta, -self.alpha]]) * (h / self.tau)
@@ -391,8 +399,19 @@ class SpringDamperDiscretization:
         return self.simulate(np.eye(2), v)
 
 
-@lru_cache(maxsize=256)
 def discretize(alpha: float, beta: float, tau: float, dt: float,
                hold: str = "cubic") -> SpringDamperDiscretization:
     """Memoised :class:`SpringDamperDiscretization` (instances are immutable)."""
-    return SpringDamperDiscretization(float(alpha), float(beta), float(tau), float(dt), hold)
+    if not isinstance(hold, str):
+        raise ParameterError(f"hold must be one of {HOLDS}, got {hold!r:.60}")
+    return _discretize(as_positive(alpha, "alpha"), as_positive(beta, "beta"),
+                       as_positive(tau, "tau"), as_positive(dt, "dt"), hold)
+
+
+@lru_cache(maxsize=256)
+def _discretize(alpha: float, beta: float, tau: float, dt: float,
+                hold: str) -> SpringDamperDiscretization:
+    return SpringDamperDiscretization(alpha, beta, tau, dt, hold)
+
+
+discretize.cache_clear = _discretize.cache_clear  # type: ignore[attr-defined]

@@ -135,8 +135,12 @@ class SQLiteBackend(Backend):
             raise
 
     def _check_header_bytes(self) -> None:
-        with open(self.path, "rb") as fh:
-            head = fh.read(len(sch.SQLITE_MAGIC))
+        try:
+            with open(self.path, "rb") as fh:
+                head = fh.read(len(sch.SQLITE_MAGIC))
+        except OSError as exc:
+            raise SerializationError(f"{self.path}: cannot read the store: "
+                                     f"{exc.strerror or exc}") from None
         if head != sch.SQLITE_MAGIC:
             raise SerializationError(
                 f"{self.path}: not a motorbase store (the file does not start with the SQLite "
@@ -181,6 +185,12 @@ class SQLiteBackend(Backend):
                 raise SerializationError(
                     f"{self.path}: {action}: the store is locked by another writer ({exc})"
                 ) from None
+            raise SerializationError(f"{self.path}: {action}: {exc}") from None
+        except sqlite3.ProgrammingError as exc:
+            if "closed" in str(exc):
+                raise SerializationError(
+                    f"{self.path}: {action}: the store is closed (used after its 'with' block "
+                    "or close()); open it again with MotionStore(path)") from None
             raise SerializationError(f"{self.path}: {action}: {exc}") from None
         except sqlite3.DatabaseError as exc:
             raise SerializationError(f"{self.path}: {action}: corrupted store ({exc})") from None

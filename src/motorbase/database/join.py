@@ -24,7 +24,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike
 
 from ..core.limits import Limits, check_limits_argument, time_scaled
-from ..core.trajectory import Trajectory
+from ..core.trajectory import Trajectory, as_trajectory
 from ..errors import ParameterError
 from ._join_result import (  # noqa: F401  (re-exported)
     FIT_SAMPLES_PER_BASIS,
@@ -305,9 +305,13 @@ def _join(timeline: Timeline, k: float, lam: float, time_scale: float | None,
         timeline = replace(timeline, n_samples=int(min_samples),
                            gaps=timeline.gaps[:-1] + (timeline.gaps[-1] + extra,))
     if timeline.n_samples < 8:
+        gap = float(np.linalg.norm(timeline.goal - timeline.start))
         raise ParameterError(f"the joined trajectory would have {timeline.n_samples} samples "
-                             f"at dt = {timeline.dt} s; at least 8 are needed -- use a smaller "
-                             "dt (min_jerk_join(dt=), synthesize(dt=)) or min_samples=")
+                             f"at dt = {timeline.dt:g} s; at least 8 are needed: start and goal "
+                             f"lie {gap:.3g} apart, too close for a movement at the clips' "
+                             "speed -- move them apart, or use a finer sampling step "
+                             "(min_jerk_join(dt=), synthesize(dt=), 'motorbase db build --dt') "
+                             "or min_samples=")
     unit = _time_scale(timeline, None if time_scale is None else k * time_scale)
     if min_time_scale is not None:
         unit = max(unit, k * float(min_time_scale))
@@ -385,7 +389,7 @@ def jerk_cost(traj: Trajectory) -> float:
     traj : Trajectory
         Uniformly sampled, at least 4 samples.
     """
-    dt = traj.dt
+    dt = as_trajectory(traj).dt
     if dt is None or traj.n_steps < 4:
         raise ParameterError("jerk_cost needs a uniformly sampled trajectory of >= 4 samples, "
                              f"got T = {traj.n_steps}, dt = {dt}")

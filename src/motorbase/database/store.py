@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..core.trajectory import Trajectory
+from ..core.validation import as_float, as_path
 from ..errors import ParameterError, SerializationError
 from . import _schema as sch
 from ._backends import open_backend
@@ -95,6 +96,15 @@ class MotionStore(IndexTables):
 
     def __init__(self, path: str | Path = "motorbase.db", *, readonly: bool = False,
                  timeout: float = 30.0) -> None:
+        as_path(path)
+        if str(path) != ":memory:" and "://" not in str(path) and Path(path).is_dir():
+            raise SerializationError(f"{path}: is a folder; give the store's file name, "
+                                     f"e.g. {Path(path) / 'motorbase.db'}")
+        if not isinstance(readonly, (bool, np.bool_)):
+            raise ParameterError(f"readonly must be True or False, got {readonly!r:.60}")
+        timeout = as_float(timeout, "timeout")
+        if not 0.0 <= timeout < float("inf"):
+            raise ParameterError(f"timeout must be a finite number of seconds >= 0, got {timeout}")
         self._db = open_backend(path, bool(readonly), float(timeout))
         self.path = self._db.path
         # where other processes (executor workers) open the same store; None for ":memory:"

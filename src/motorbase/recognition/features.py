@@ -39,9 +39,10 @@ FEATURE_VERSION = 1
 
 
 def _check_window(window: int, delta: int) -> tuple[int, int]:
-    for name, value in (("window", window), ("delta", delta)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ParameterError(f"{name} must be an integer >= 1, got {value!r}")
+    for name, value, high in (("window", window, 1000), ("delta", delta, 100_000)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
+                or not 1 <= value <= high:
+            raise ParameterError(f"{name} must be an integer in 1..{high}, got {value!r:.60}")
     return int(window), int(delta)
 
 
@@ -61,7 +62,11 @@ def stack_window(markers: ArrayLike, window: int = 5, delta: int = 2) -> np.ndar
         Block ``j`` (columns ``j M .. (j+1) M``) is ``m_{max(n - j delta, 0)}``.
     """
     window, delta = _check_window(window, delta)
-    m = np.asarray(markers, dtype=float)
+    try:
+        m = np.asarray(markers, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"markers must be a numeric array (T, M), got {markers!r:.60}"
+                             ) from None
     if m.ndim != 2 or m.shape[0] < 1:
         raise ParameterError(f"markers must have shape (T, M), got {m.shape}")
     n = np.arange(m.shape[0])

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike
 from scipy.linalg import expm
 
 from ..errors import ParameterError
-from ..core.validation import as_positive
+from ..core.validation import as_float, as_int, as_positive
 
 __all__ = ["Surface", "BoxSpring", "PointMassArms", "PointMassRecord", "Correction"]
 
@@ -45,10 +45,22 @@ Correction = Callable[..., "tuple[np.ndarray, np.ndarray] | None"]
 
 
 def _vector(value: ArrayLike, name: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.array([np.nan])
     if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} must be a finite vector, got {value!r}")
+        raise ParameterError(f"{name} must be a finite vector, got {value!r:.60}")
     return arr
+
+
+def _arm_indices(value: object, name: str) -> tuple[int, ...]:
+    if isinstance(value, (str, bytes)) or not np.iterable(value) or not all(
+            isinstance(a, (int, np.integer)) and not isinstance(a, bool) and a >= 0
+            for a in value):
+        raise ParameterError(f"{name} must be a sequence of arm indices (int >= 0), got "
+                             f"{value!r:.60}")
+    return tuple(int(a) for a in value)
 
 
 @dataclass(frozen=True)
@@ -74,7 +86,7 @@ class Surface:
         object.__setattr__(self, "normal", normal / norm)
         object.__setattr__(self, "stiffness", as_positive(self.stiffness, "Surface.stiffness"))
         if self.arms is not None:
-            object.__setattr__(self, "arms", tuple(int(a) for a in self.arms))
+            object.__setattr__(self, "arms", _arm_indices(self.arms, "Surface.arms"))
 
     def penetration(self, p: ArrayLike) -> np.ndarray:
         """``delta = n . (c - p)`` (m), shape ``p.shape[:-1]``; positive inside the surface."""
@@ -93,9 +105,14 @@ class BoxSpring:
     def __post_init__(self) -> None:
         object.__setattr__(self, "rest", _vector(self.rest, "BoxSpring.rest"))
         object.__setattr__(self, "stiffness", as_positive(self.stiffness, "BoxSpring.stiffness"))
-        if not np.isfinite(self.damping) or self.damping < 0:
-            raise ParameterError(f"BoxSpring.damping must be >= 0, got {self.damping!r}")
-        a, b = (int(i) for i in self.arms)
+        damping = as_float(self.damping, "BoxSpring.damping")
+        if not np.isfinite(damping) or damping < 0:
+            raise ParameterError(f"BoxSpring.damping must be >= 0, got {damping:g}")
+        object.__setattr__(self, "damping", damping)
+        arms = _arm_indices(self.arms, "BoxSpring.arms")
+        if len(arms) != 2:
+            raise ParameterError(f"BoxSpring.arms must name two arms, got {self.arms!r:.60}")
+        a, b = arms
         if a == b:
             raise ParameterError(f"BoxSpring.arms must name two different arms, got {self.arms}")
         object.__setattr__(self, "arms", (a, b))
@@ -176,18 +193,23 @@ class PointMassArms:
     def __init__(self, n_arms: int = 1, n_dims: int = 3, mass: float = 2.0,
                  stiffness: float = 2000.0, damping: float | None = None, dt: float = 1e-3,
                  surfaces: Sequence[Surface] = (), box: BoxSpring | None = None) -> None:
-        if int(n_arms) < 1 or int(n_dims) < 1:
-            raise ParameterError(f"n_arms and n_dims must be >= 1, got {n_arms}, {n_dims}")
+        as_int(n_arms, "n_arms", 1), as_int(n_dims, "n_dims", 1)
         self.n_arms, self.n_dims = int(n_arms), int(n_dims)
         self.mass = as_positive(mass, "mass")
         self.stiffness = as_positive(stiffness, "stiffness")
         self.damping = (2.0 * np.sqrt(self.stiffness * self.mass) if damping is None
                         else as_positive(damping, "damping"))
         self.dt = as_positive(dt, "dt")
+        if box is not None and not isinstance(box, BoxSpring):
+            raise ParameterError(f"box must be a BoxSpring or None, got {type(box).__name__}")
+        if isinstance(surfaces, (str, bytes)) or not np.iterable(surfaces):
+            raise ParameterError(f"surfaces must be a sequence of Surface objects, got "
+                                 f"{type(surfaces).__name__}")
         self.surfaces = tuple(surfaces)
         for s in self.surfaces:
             if not isinstance(s, Surface) or s.point.size != self.n_dims:
-                raise ParameterError(f"surfaces must be {self.n_dims}-D Surface objects, got {s!r}")
+                raise ParameterError(f"surfaces must be {self.n_dims}-D Surface objects, got "
+                                     f"{type(s).__name__}")
             if s.arms is not None and any(not 0 <= a < self.n_arms for a in s.arms):
                 raise ParameterError(f"surface arms {s.arms} outside 0..{self.n_arms - 1}")
         if box is not None:
