@@ -16,7 +16,6 @@ under 90 s). A long run explores new random examples:
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import numpy as np
 import pytest

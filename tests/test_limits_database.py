@@ -12,7 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from motorbase import Limits, Trajectory
+from motorbase import Limits
 from motorbase.core.limits import DEFAULT_FACTOR
 from motorbase.database import MotionStore, SearchIndex, build_index, min_jerk_join
 from motorbase.database.synthesize import synthesize

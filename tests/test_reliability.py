@@ -8,7 +8,6 @@ the file and the fix. The broad generated-input checks are in ``tests/test_fuzz.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import subprocess
 import sys

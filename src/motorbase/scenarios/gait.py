@@ -66,8 +66,7 @@ __all__ = [
     "TITLE",
     "joint_angle_errors",
     "run",
-    "start_up_demo",
-]
+    "start_up_demo", "ABOUT", "CAPTIONS"]
 
 TITLE = "Gait: periodic / transient DMPs and new transitions on DeepMimic motion capture"
 HEADLINE = ["periodic_rms_deg_max", "transient_steady_rms_deg", "transitions_answered",
@@ -132,6 +131,23 @@ TARGETS = [
 
 
 # ----------------------------------------------------------------------------- errors
+ABOUT = (
+    "Real motion capture no one here recorded: the DeepMimic reference clips pybullet ships "
+    "(Peng et al. 2018). Periodic Cartesian / quaternion DMPs reproduce walking and running per "
+    "joint (errors in degrees and metres), each rollout checked against limits derived from the "
+    "clip itself; a transient DMP (Ernesti et al. 2012) learns a constructed start-up from "
+    "standing into the walk (no shipped clip starts from rest); and a motion database of the "
+    "15 humanoid clips is searched for new transitions between them (Denisa & Ude 2015), every "
+    "answer within the database's derived limits or refused with a named error.")
+CAPTIONS = {
+    "periodic": "Recorded (black) and reproduced (colour) joint angles over two cycles of walk "
+                "and run (deg vs s).",
+    "transient": "The constructed start-up from standing into the walk and the transient DMP's "
+                 "reproduction (deg, m vs s).",
+    "transitions": "New transitions between clips found in the database: peak speed relative to "
+                   "the demonstrations' and which were answered or refused.",
+}
+
 def joint_angle_errors(a: np.ndarray, b: np.ndarray, joints: dict[str, list[Any]]
                        ) -> dict[str, np.ndarray]:
     """Per-sample error of each joint of a joint vector (:func:`deepmimic.joint_vector`).

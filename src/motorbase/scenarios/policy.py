@@ -46,7 +46,8 @@ from ..learning import (
 from ..primitives import DMP
 from ._base import ProgressCallback, ScenarioResult, Target, merge_config
 
-__all__ = ["DEFAULT_CONFIG", "SMALL_CONFIG", "TARGETS", "TITLE", "make_task", "run"]
+__all__ = ["DEFAULT_CONFIG", "SMALL_CONFIG", "TARGETS", "TITLE", "make_task", "run", "ABOUT",
+           "CAPTIONS"]
 
 TITLE = "Policy improvement: PI-BB / CEM / CMA-ES from via-points to MuJoCo ball-in-cup"
 
@@ -79,6 +80,20 @@ TARGETS = [
 ]
 _TASKS = ("viapoint", "obstacle", "synthesized", "ball_in_cup")
 
+
+ABOUT = (
+    "Learns from a cost instead of a demonstration: a DMP's weights are improved by sampling "
+    "(PI-BB, Stulp & Sigaud 2013; cross-entropy; CMA-ES, Hansen 2016) on four tasks -- dmpbbo's "
+    "via-point task, a 3-D reach around a spherical obstacle, a database-synthesized movement "
+    "that must keep its shape and pass a new via-point, and ball-in-cup in MuJoCo starting "
+    "from a swing that misses. The learning curves show the cost of the distribution's mean "
+    "per update (median and quartiles over seeds); the before / after panels show the movements.")
+CAPTIONS = {
+    "learning_curves": "Cost of the sampling distribution's mean per update for each task and "
+                       "method: median over seeds (line) and quartiles (band), log scale.",
+    "before_after": "Each task's starting movement and the learned one (task units: the via-point "
+                    "and obstacle tasks are unitless, ball-in-cup in m).",
+}
 
 def _viapoint_task() -> dict[str, Any]:
     t = np.linspace(0.0, 0.5, 101)

@@ -35,7 +35,8 @@ from ..errors import ParameterError
 from ..primitives import ProDMP, ProMP
 from ._base import ProgressCallback, ScenarioResult, Target, merge_config
 
-__all__ = ["DEFAULT_CONFIG", "HEADLINE", "SMALL_CONFIG", "TARGETS", "TITLE", "run"]
+__all__ = ["DEFAULT_CONFIG", "HEADLINE", "SMALL_CONFIG", "TARGETS", "TITLE", "run", "ABOUT",
+           "CAPTIONS"]
 
 TITLE = "LASA ProMP / ProDMP: learn from 6 demonstrations, predict and condition the 7th"
 HEADLINE = ["heldout_rmse_mm_mean", "heldout_loglik_per_sample_mean", "via_error_mm_max_3",
@@ -69,6 +70,23 @@ TARGETS = [
            "held-out demo most likely under its own shape's ProMP (30 shapes)", small=False),
 ]
 
+
+ABOUT = (
+    "Learns a probabilistic movement primitive (ProMP, Paraschos et al. 2013) per LASA shape "
+    "from six real demonstrations and tests it on the seventh: the error of its mean, the "
+    "held-out log-likelihood (does the right shape explain the demonstration best?), and "
+    "conditioning on one to three via-points taken from the held-out demonstration, which the "
+    "conditioned mean passes exactly while moving closer to that demonstration elsewhere. The "
+    "ProDMP (Li et al. 2023) part checks the same on the DMP's closed form and that replanning "
+    "from the current state is continuous in position and velocity. Positions in mm.")
+CAPTIONS = {
+    "samples": "Per shape: training demonstrations (grey), ProMP samples and the held-out "
+               "demonstration (black), x and y in mm.",
+    "bands": "One shape over time: the ProMP mean with its +-2 standard deviation band, and the "
+             "mean conditioned on via-points (dots) of the held-out demonstration (mm vs s).",
+    "errors": "Held-out RMSE per shape (mm) of the ProMP mean, of one training demonstration "
+              "used as the predictor, and after conditioning on 1-3 via-points.",
+}
 
 def _rmse(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))))

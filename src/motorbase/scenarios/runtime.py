@@ -37,7 +37,7 @@ import numpy as np
 from .. import viz
 from ._base import ProgressCallback, ScenarioResult, Target, merge_config
 
-__all__ = ["DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "TARGETS", "run"]
+__all__ = ["DEFAULT_CONFIG", "SMALL_CONFIG", "TITLE", "TARGETS", "run", "ABOUT", "CAPTIONS"]
 
 TITLE = "Runtime: a primitive streamed over DDS to a second process, and live recognition"
 
@@ -68,6 +68,24 @@ TARGETS = [
            "held-out passer's object recognised from the live stream"),
 ]
 
+
+ABOUT = (
+    "Runs movements the way a robot's controller does: a fixed-rate loop on an absolute "
+    "schedule that steps a primitive (or the recogniser), checks every command against limits "
+    "derived from the demonstrations and ends with a stop within them. A DMP of the real LASA "
+    "Sshape demonstration (mm) is streamed as ROS 2 JointState messages over DDS (loopback only) "
+    "to a subscriber in a second process at each rate; the same loop runs in-process, there and "
+    "back, at the highest rate; and a handover passer replayed from a ROS 2 bag drives the "
+    "recogniser live. Timing targets hold under SCHED_FIFO on an otherwise idle machine; "
+    "`realtime` in the metrics says whether real-time scheduling was granted.")
+CAPTIONS = {
+    "latency": "Left: one-way latency from the publisher's write to the arrival in the second "
+               "process (us, log count) per rate. Right: wake-up jitter of the in-process loop "
+               "(us): how late each tick started against its absolute schedule.",
+    "paths": "Left: the path received over DDS (blue) on the primitive's rollout (grey, mm). "
+             "Right: the retargeted arm's joint commands (rad) while the recogniser follows "
+             "the replayed handover passer.",
+}
 
 def _primitive(cfg: dict[str, Any]):
     from ..core.limits import Limits
