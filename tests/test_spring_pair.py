@@ -173,8 +173,12 @@ def test_equilibrium_is_stable_for_every_k(k, d, g, m, alpha, n, seed):
     # central-difference step well below the separation (the unit vector bends on that scale)
     eps = 1e-6 * min(1.0, float(eq.separation))
     num = _numerical_jacobian(eq.y1, eq.y2, g1, g2, k, d, m, alpha, alpha / 4, eps=eps)
+    # central differences lose ~ eps_mach |F| / eps to rounding: with a tiny separation the
+    # step is tiny (k = 7684, m = 0.11, d = 0: 8 of 70254 off at rtol 1e-4, random profile)
+    y_scale = 1.0 + float(np.abs(np.concatenate([eq.y1, eq.y2, g1, g2])).max())
+    rounding = 4e-16 * (k / m + alpha**2) * y_scale / eps
     np.testing.assert_allclose(pair_jacobian(eq.y1, eq.y2, k, d, m, alpha), num, rtol=1e-4,
-                               atol=1e-5 * (1 + k / m + alpha**2))
+                               atol=1e-5 * (1 + k / m + alpha**2) + rounding)
 
 
 def _numerical_jacobian(y1, y2, g1, g2, k, d, m, alpha, beta, eps=1e-6):
