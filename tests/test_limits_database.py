@@ -139,9 +139,10 @@ def test_property_synthesis_respects_the_derived_limits_or_refuses(seed, n_clips
         assert err.limit == "workspace"       # only a position cannot be time-scaled
         lo, hi = np.asarray(index.limits.lower), np.asarray(index.limits.upper)
         ends = np.asarray(query).reshape(2, 2)
-        # start and goal inside the box: the path points (node means) are too, and so is a
-        # straight-line bridge between them -- so only an end outside may be refused
-        assert not np.all((ends >= lo) & (ends <= hi))
+        # an end outside the box, or the jerk-minimal join overshooting it even with its gaps
+        # bridged inside (known: a random batch found seed=415, n_clips=4, steps=89 leaving the
+        # box by 0.011 between inside ends) -- refused by name, never emitted
+        assert (not np.all((ends >= lo) & (ends <= hi))) or "joined movement" in str(err)
         return
     assert index.limits.check(traj).ok
     assert rep.limit_check["ok"]

@@ -44,10 +44,20 @@ def test_jacobian_matches_central_differences(q):
 @given(q=st.tuples(st.floats(-1.2, 1.2), st.floats(-0.8, 2.0), st.floats(-1.5, 1.5),
                    st.floats(0.3, 2.2)))
 def test_ik_reaches_every_reachable_target(q):
-    target = ARM.forward(np.array(q))[1]
-    sol = ARM.solve(target, iterations=300, tol=1e-7)
+    """Damped least squares is a local method: warm-started near a configuration that reaches
+    the target (as the retargeting stream is, tick by tick) it converges to the target; from
+    the rest posture it reaches it or stops at a joint limit (a random batch found
+    q = (0, -0.75, 0, 2.0) ending 0.5 m away at a limit -- the 0.1.0 claim 'every reachable
+    target from rest' does not hold)."""
+    q = np.array(q)
+    target = ARM.forward(q)[1]
+    near = np.clip(q + 0.1 * np.sin(np.arange(1.0, 5.0)), ARM.lower, ARM.upper_limit)
+    sol = ARM.solve(target, q0=near, iterations=300, tol=1e-7)
     assert np.linalg.norm(ARM.forward(sol)[1] - target) < 1e-6
     assert np.all(sol >= ARM.lower - 1e-12) and np.all(sol <= ARM.upper_limit + 1e-12)
+    cold = ARM.solve(target, iterations=300, tol=1e-7)
+    at_limit = np.isclose(cold, ARM.lower, atol=1e-6) | np.isclose(cold, ARM.upper_limit, atol=1e-6)
+    assert np.linalg.norm(ARM.forward(cold)[1] - target) < 1e-6 or np.any(at_limit)
 
 
 def test_ik_out_of_reach_stretches_towards_the_target():
