@@ -47,7 +47,7 @@ def test_schedule_is_absolute(dmp):
     report = StreamLoop(None, ctrl, ListSink(), rate).run(n_ticks=n)
     ticks = report.n_ticks
     assert report.wall_s >= (ticks - 1) / rate
-    assert report.wall_s < ticks / rate + 0.5 + report.jitter_us.sum() * 0  # bounded, no drift
+    assert report.wall_s < ticks / rate + 0.5                   # bounded: no drift
     assert np.all(report.jitter_us >= 0.0)
 
 

@@ -77,17 +77,15 @@ def _duration(ros: Any, t: float) -> Any:
 
 
 class _PublisherSink:
-    """StreamLoop sink publishing Float64MultiArray commands (and optional per-tick hook)."""
+    """StreamLoop sink publishing Float64MultiArray commands on an rclpy publisher."""
 
-    def __init__(self, ros: Any, publisher: Any, on_command: Any = None) -> None:
-        self.ros, self.publisher, self.on_command = ros, publisher, on_command
+    def __init__(self, ros: Any, publisher: Any) -> None:
+        self.ros, self.publisher = ros, publisher
         self.n_written = 0
 
     def write(self, t: float, y: np.ndarray, yd: np.ndarray) -> None:
         self.publisher.publish(self.ros.Float64MultiArray(data=[float(v) for v in y]))
         self.n_written += 1
-        if self.on_command is not None:
-            self.on_command(t, y, yd)
 
     def close(self) -> None:
         pass
@@ -101,8 +99,7 @@ class _Tee:
 
     def write(self, t: float, y: np.ndarray, yd: np.ndarray) -> None:
         self.sink.write(t, y, yd)
-        if self.on_command is not None:
-            self.on_command(t, y, yd)
+        self.on_command(t, y, yd)
 
     def close(self) -> None:
         self.sink.close()
@@ -219,8 +216,9 @@ class PrimitiveNode(_NodeBase):
         from ..runtime import PrimitiveController, StreamLoop
 
         runner, plan, _ = self.plan(goal)
-        sink = (_PublisherSink(self.ros, self.command_pub, on_command) if self.sink is None
-                else _Tee(self.sink, on_command))
+        sink = _PublisherSink(self.ros, self.command_pub) if self.sink is None else self.sink
+        if on_command is not None:
+            sink = _Tee(sink, on_command)
         with self._lock:
             loop = StreamLoop(None, PrimitiveController(runner, n_steps=plan.n_steps - 1), sink,
                               self.rate_hz, limits=self.limits, priority=self._priority())
